@@ -1,0 +1,32 @@
+# `make demo` and `make test` set everything up on a fresh machine (they create .venv).
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.mjland-installed
+# torch first and pinned: torchrl 0.14.1's compiled parts need torch 2.14.
+TORCH := torch==2.14.1
+
+.PHONY: demo test lint clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check $(TORCH)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/mjland eval ship_landing/vertical --policy pid --episodes 20 --seed 7 \
+		--out renders/demo/ship_landing_vertical_pid.json
+	$(BIN)/mjland render ship_landing/vertical --policy pid --seed 7 \
+		--task-kwarg sea_state=5 --depth --out renders/ship_landing_vertical.mp4 \
+		--still renders/ship_landing_vertical.png
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+test: lint
+	$(BIN)/python -m pytest -q
+
+clean:
+	rm -rf $(VENV) build dist *.egg-info .pytest_cache .ruff_cache
