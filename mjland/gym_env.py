@@ -1,0 +1,138 @@
+"""Gymnasium adapter: every mjland task as `mjland/<Domain><Task>-v0`, over its dm_control env."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+from dm_env import specs
+from gymnasium import spaces
+
+_NAMESPACE = "mjland"
+
+
+def gym_id(domain: str, task: str) -> str:
+    """Returns the Gymnasium id of a task, e.g. mjland/RocketGimbal3d-v0 for rocket/gimbal_3d."""
+
+    def camel(name: str) -> str:
+        return "".join(part[:1].upper() + part[1:] for part in name.split("_"))
+
+    return f"{_NAMESPACE}/{camel(domain)}{camel(task)}-v0"
+
+
+def _space(spec: Any) -> spaces.Space:
+    if isinstance(spec, specs.DiscreteArray):
+        return spaces.Discrete(spec.num_values)
+    if isinstance(spec, specs.BoundedArray):
+        low = np.broadcast_to(spec.minimum, spec.shape).astype(np.float32)
+        high = np.broadcast_to(spec.maximum, spec.shape).astype(np.float32)
+        return spaces.Box(low, high, shape=spec.shape, dtype=np.float32)
+    if spec.dtype == np.uint8:
+        return spaces.Box(0, 255, shape=spec.shape, dtype=np.uint8)
+    return spaces.Box(-np.inf, np.inf, shape=spec.shape, dtype=spec.dtype)
+
+
+class MjlandEnv(gymnasium.Env):
+    """A dm_control mjland task behind Gymnasium's API.
+
+    Observations are a Dict space with the task's keys; `terminated` means a true terminal
+    (landed, crashed, ...), `truncated` the time limit. The final step's info carries
+    `outcome` (the task's outcome dict) and `is_success`.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        domain: str,
+        task: str,
+        render_mode: str | None = None,
+        camera: str = "chase",
+        width: int = 640,
+        height: int = 480,
+        time_limit: float | None = None,
+        **task_kwargs: Any,
+    ) -> None:
+        from mjland import tasks
+
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            modes = ", ".join(self.metadata["render_modes"])
+            raise ValueError(f"unknown render_mode {render_mode!r}; known: {modes}")
+        environment_kwargs = {} if time_limit is None else {"time_limit": time_limit}
+        self._env = tasks.load(domain, task, task_kwargs, environment_kwargs)
+        self.observation_space = spaces.Dict(
+            {name: _space(spec) for name, spec in self._env.observation_spec().items()}
+        )
+        self.action_space = _space(self._env.action_spec())
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self._env.control_timestep())}
+        self._camera, self._size = camera, (height, width)
+        self._renderer = None
+
+    @property
+    def dm_env(self) -> Any:
+        """Returns the wrapped dm_control environment."""
+        return self._env
+
+    def _observation(self, observation: dict) -> dict:
+        return {
+            name: np.asarray(value, dtype=self.observation_space[name].dtype)
+            for name, value in observation.items()
+        }
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict, dict]:
+        super().reset(seed=seed)
+        if seed is not None:
+            # dm_control draws every episode from task.random: reseeding it reseeds the task.
+            self._env.task._random = np.random.RandomState(seed)  # noqa: SLF001
+        time_step = self._env.reset()
+        return self._observation(time_step.observation), {}
+
+    def step(self, action: Any) -> tuple[dict, float, bool, bool, dict]:
+        time_step = self._env.step(np.asarray(action))
+        terminated = time_step.last() and time_step.discount == 0.0
+        truncated = time_step.last() and not terminated
+        info: dict[str, Any] = {}
+        if time_step.last():
+            outcome = self._env.task.outcome(self._env.physics)
+            info = {"outcome": outcome, "is_success": bool(outcome["success"])}
+        return (
+            self._observation(time_step.observation),
+            float(time_step.reward),
+            terminated,
+            (truncated),
+            info,
+        )
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            return None
+        from mjland import render
+
+        if self._renderer is None:
+            self._renderer = render.Renderer(self._env.physics, *self._size)
+        if self.render_mode == "depth_array":
+            return self._renderer.depth(self._env.physics, self._camera)
+        return self._renderer.rgb(self._env.physics, self._camera)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def register_all() -> None:
+    """Registers a Gymnasium id for every task in mjland's registry (idempotent)."""
+    from mjland import tasks
+
+    for domain, task in tasks.ALL_TASKS:
+        name = gym_id(domain, task)
+        if name not in gymnasium.registry:
+            gymnasium.register(
+                id=name,
+                entry_point="mjland.gym_env:MjlandEnv",
+                kwargs={"domain": domain, "task": task},
+            )

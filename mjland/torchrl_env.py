@@ -1,0 +1,91 @@
+"""TorchRL adapter: mjland tasks as TorchRL envs, with the episode outcome as tensor keys."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import torch
+from torchrl.data import Bounded, Categorical, Unbounded
+from torchrl.envs import SerialEnv
+from torchrl.envs.gym_like import default_info_dict_reader
+from torchrl.envs.libs.dm_control import DMControlWrapper
+
+from mjland.tasks import common
+
+
+def outcome_arrays(outcome: Mapping[str, Any], names: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """Returns an outcome dict as arrays: success (bool), reason (index into REASONS), metrics.
+
+    A metric that does not apply (None) becomes NaN.
+    """
+    arrays = {
+        "success": np.array([bool(outcome["success"])]),
+        "reason": np.array([common.REASON_INDEX[outcome["reason"]]], dtype=np.int64),
+    }
+    for name in names:
+        value = outcome.get(name)
+        arrays[name] = np.array([np.nan if value is None else float(value)])
+    return arrays
+
+
+class MjlandTorchEnv(DMControlWrapper):
+    """DMControlWrapper over an mjland dm_control env; every step carries the outcome keys.
+
+    Keys beside the observation: `success` (bool), `reason` (int64, an index into
+    mjland.tasks.common.REASONS; 0 "running" until the episode ends), and each of the task's
+    metrics and context values (float64, NaN where they do not apply). Time limits come out as
+    `truncated`, true terminals as `terminated`.
+    """
+
+    def __init__(self, env: Any, **kwargs: Any) -> None:
+        super().__init__(env=env, **kwargs)
+        task = env.task
+        self._outcome_names = (*task.metric_names, *task.context_names)
+        self.control_timestep = float(env.control_timestep())
+        spec = {
+            "success": Categorical(2, shape=(1,), dtype=torch.bool),
+            "reason": Bounded(0, len(common.REASONS) - 1, shape=(1,), dtype=torch.int64),
+            **{name: Unbounded(shape=(1,), dtype=torch.float64) for name in self._outcome_names},
+        }
+        self.set_info_dict_reader(default_info_dict_reader(list(spec), spec=spec))
+
+    def _outcome(self) -> dict[str, np.ndarray]:
+        return outcome_arrays(self._env.task.outcome(self._env.physics), self._outcome_names)
+
+    def _output_transform(self, timestep_tuple: Any) -> tuple:
+        observation, reward, terminated, truncated, done, _ = super()._output_transform(
+            timestep_tuple
+        )
+        return observation, reward, terminated, truncated, done, self._outcome()
+
+
+def make_torchrl(
+    domain: str,
+    task: str,
+    seed: int = 0,
+    num_envs: int = 1,
+    task_kwargs: Mapping[str, Any] | None = None,
+    environment_kwargs: Mapping[str, Any] | None = None,
+    device: str | torch.device = "cpu",
+) -> Any:
+    """Returns a TorchRL env of a task; with num_envs > 1, a SerialEnv of them.
+
+    World i of a SerialEnv is seeded with `seed + i`.
+    """
+    from mjland import tasks
+
+    tasks.check(domain, task)
+    if num_envs < 1:
+        raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+
+    def make(world_seed: int) -> MjlandTorchEnv:
+        kwargs = {**(task_kwargs or {}), "random": world_seed}
+        env = MjlandTorchEnv(tasks.load(domain, task, kwargs, environment_kwargs), device=device)
+        env.set_seed(world_seed)
+        return env
+
+    if num_envs == 1:
+        return make(seed)
+    return SerialEnv(num_envs, [lambda i=i: make(seed + i) for i in range(num_envs)], device=device)
