@@ -1,0 +1,113 @@
+"""The mjland command: readable output, and one clear line with exit status 2 on bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mjland import cli
+
+
+def _run(capsys, *argv):
+    status = cli.main(list(argv))
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+def _assert_one_line_error(status, err, expected):
+    assert status == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "Traceback" not in err and expected in lines[0]
+
+
+def test_tasks_lists_every_task_with_its_gymnasium_id(capsys):
+    import mjland
+
+    status, out, _ = _run(capsys, "tasks")
+    assert status == 0
+    for domain, task in mjland.ALL_TASKS:
+        assert f"{domain}/{task}" in out
+    assert "mjland/ShipLandingVertical-v0" in out
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["eval", "ship_landing/vert"], "unknown task 'ship_landing/vert'; known: vertical"),
+        (["eval", "boat/vertical"], "unknown domain 'boat'"),
+        (["eval", "ship_landing/vertical", "--task-kwarg", "sea_state=12"], "sea"),
+        (["eval", "ship_landing/vertical", "--task-kwarg", "waves=3"], "unknown task kwarg"),
+        (["eval", "ship_landing/vertical", "--task-kwarg", "sea_state"], "KEY=VALUE"),
+        (["eval", "ship_landing/vertical", "--task-kwarg", "hs=tall"], "hs must be a number"),
+        (["eval", "ship_landing/vertical", "--policy", "greedy"], "unknown policy 'greedy'"),
+        (["eval", "ship_landing/vertical", "--policy", "no/such.safetensors"], "not found"),
+        (["eval", "ship_landing/vertical", "--policy", "pretrained"], "no pretrained policy"),
+        (["eval", "ship_landing/vertical", "--policy", "nosuchmodule:act"], "cannot import"),
+        (["eval", "ship_landing/vertical", "--episodes", "0"], "episodes must be >= 1"),
+        (["eval", "ship_landing/vertical", "--episodes", "many"], "invalid int value"),
+        (["render", "ship_landing/vertical", "--camera", "nose"], "unknown camera 'nose'"),
+        (["fly"], "invalid choice"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(capsys, argv, expected):
+    status, _, err = _run(capsys, *argv)
+    _assert_one_line_error(status, err, expected)
+
+
+def test_corrupt_policy_file_exits_2_with_one_line(capsys, tmp_path):
+    broken = tmp_path / "policy.safetensors"
+    broken.write_bytes(b"\x10\x00\x00\x00\x00\x00\x00\x00{not json at all}")
+    status, _, err = _run(capsys, "eval", "ship_landing/vertical", "--policy", str(broken))
+    _assert_one_line_error(status, err, "corrupt checkpoint")
+
+
+def test_eval_prints_success_interval_and_metrics_and_writes_report(capsys, tmp_path):
+    out = tmp_path / "report.json"
+    status, printed, _ = _run(
+        capsys, "eval", "ship_landing/vertical", "--episodes", "3", "--seed", "7", "--out", str(out)
+    )
+    assert status == 0
+    assert "success rate" in printed and "95 % CI" in printed
+    assert "time_to_land_s" in printed and "touchdown_vz_rel_mps" in printed
+    report = json.loads(out.read_text())
+    assert report["episodes"] == 3 and [r["seed"] for r in report["per_episode"]] == [7, 8, 9]
+    assert out.with_suffix(".md").is_file() and out.with_suffix(".png").stat().st_size > 1000
+
+
+def test_console_script_reports_bad_input_without_a_traceback():
+    result = subprocess.run(
+        [sys.executable, "-m", "mjland.cli", "eval", "ship_landing/nope"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        "mjland: error: unknown task 'ship_landing/nope'; known: vertical"
+    ]
+
+
+def test_render_writes_an_mp4_with_a_depth_panel(capsys, tmp_path):
+    import imageio.v2 as imageio
+
+    from mjland import render
+
+    try:
+        render.select_backend()
+    except render.RenderBackendError as error:
+        pytest.skip(f"no GL backend: {error}")
+    video, still = tmp_path / "episode.mp4", tmp_path / "last.png"
+    argv = ["render", "ship_landing/vertical", "--depth", "--width", "160", "--height", "120"]
+    status, printed, _ = _run(capsys, *argv, "--out", str(video), "--still", str(still))
+    assert status == 0 and "landed" in printed
+    reader = imageio.get_reader(str(video))
+    frames = [frame for frame in reader.iter_data()]
+    reader.close()
+    assert len(frames) > 100
+    height, width, _ = frames[0].shape
+    assert width > 2 * 160 and height >= 120  # RGB | depth side by side, labels above
+    assert imageio.imread(still).shape == frames[0].shape

@@ -1,0 +1,254 @@
+"""ship_landing physics, deck servos, touchdown classification, rewards and the PID baseline."""
+
+from __future__ import annotations
+
+import collections
+
+import mujoco
+import numpy as np
+import pytest
+
+import mjland
+from mjland import controllers, evaluate
+from mjland.models import scene_path
+from mjland.tasks import common, ship_landing
+
+_G = 9.81  # (m/s^2)
+_ROTORS = ("thrust_front_left", "thrust_front_right", "thrust_rear_right", "thrust_rear_left")
+
+
+@pytest.fixture
+def scene():
+    """The full 6-DoF scene with the deck held level, vehicle in the air, air off."""
+    model = mujoco.MjModel.from_xml_path(str(scene_path("ship_landing")))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    return model, data
+
+
+def _set_thrust(model, data, thrust):
+    for name, value in zip(_ROTORS, thrust, strict=True):
+        actuator = model.actuator(name).id
+        data.ctrl[actuator] = value
+        data.act[model.actuator_actadr[actuator]] = value
+
+
+def _body_accelerations(model, data, thrust):
+    """Returns (linear, angular) acceleration of the vehicle in world axes at level attitude."""
+    _set_thrust(model, data, thrust)
+    mujoco.mj_forward(model, data)
+    dof = model.jnt_dofadr[model.joint("root").id]
+    return data.qacc[dof : dof + 3].copy(), data.qacc[dof + 3 : dof + 6].copy()
+
+
+def test_hover_thrust_balances_weight_within_one_percent(scene):
+    model, data = scene
+    mass = model.body("quadrotor").subtreemass[0]
+    hover = mass * _G / 4
+    _set_thrust(model, data, [hover] * 4)
+    velocity = []
+    for _ in range(100):  # 1 s
+        mujoco.mj_step(model, data)
+        velocity.append(data.qvel[model.jnt_dofadr[model.joint("root").id] + 2])
+    mean_acceleration = velocity[-1] / 1.0
+    assert abs(mean_acceleration) < 0.01 * _G
+    accelerometer = data.sensor("accelerometer").data[2]
+    assert accelerometer == pytest.approx(_G, rel=0.01)
+
+
+def test_free_fall_matches_gravity(scene):
+    model, data = scene
+    model.opt.density = 0.0  # no drag
+    _set_thrust(model, data, [0.0] * 4)
+    for _ in range(50):  # 0.5 s
+        mujoco.mj_step(model, data)
+    vz = data.qvel[model.jnt_dofadr[model.joint("root").id] + 2]
+    assert vz == pytest.approx(-_G * 0.5, rel=0.01)
+
+
+def test_diagonal_rotors_share_a_yaw_sign():
+    model = mujoco.MjModel.from_xml_path(str(scene_path("ship_landing")))
+    yaw = {name: np.sign(model.actuator(name).gear[5]) for name in _ROTORS}
+    assert yaw["thrust_front_left"] == yaw["thrust_rear_right"]
+    assert yaw["thrust_front_right"] == yaw["thrust_rear_left"]
+    assert yaw["thrust_front_left"] == -yaw["thrust_front_right"]
+
+
+@pytest.mark.parametrize(
+    "mix, axis",
+    [((1, -1, -1, 1), 0), ((1, 1, -1, -1), 1)],  # more thrust left (roll), front (pitch)
+    ids=["roll", "pitch"],
+)
+def test_pure_roll_or_pitch_mix_gives_no_yaw_acceleration(scene, mix, axis):
+    model, data = scene
+    thrust = 3.25 + 0.5 * np.array(mix)
+    _, angular = _body_accelerations(model, data, thrust)
+    assert abs(angular[axis]) > 1.0
+    assert abs(angular[2]) < 1e-9
+
+
+def test_more_thrust_on_the_clockwise_diagonal_yaws_left(scene):
+    # Documented in quadrotor.xml: front-left / rear-right spin clockwise; their reaction torque
+    # turns the body counter-clockwise seen from above (+yaw, ENU).
+    model, data = scene
+    _, angular = _body_accelerations(model, data, 3.25 + 0.5 * np.array([1, -1, 1, -1]))
+    izz = model.body("quadrotor").inertia[2]
+    assert angular[2] == pytest.approx(4 * 0.5 * 0.0201 / izz, rel=1e-6)
+    assert abs(angular[0]) < 1e-9 and abs(angular[1]) < 1e-9
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_deck_tracks_its_reference_within_2cm_at_sea_state_6(seed):
+    env = mjland.load("ship_landing", "vertical", {"random": seed, "sea_state": 6, "hs": 6.0})
+    env.reset()
+    physics = env.physics
+    errors = []
+    for _ in range(1500):  # 30 s, hovering out of the way
+        env.step(np.array([-0.5]))
+        reference, _ = ship_landing.deck_reference(
+            physics._deck, physics._deck_axes, np.array([physics.time()])
+        )
+        errors.append(abs(float(physics.named.data.qpos["deck_heave"][0]) - reference[0, 0]))
+    assert env.task.outcome(physics)["reason"] == "running"
+    assert max(errors) < 0.02
+
+
+def test_sea_state_6_heaves_the_deck_by_metres():
+    env = mjland.load("ship_landing", "vertical", {"random": 0, "sea_state": 6})
+    env.reset()
+    heave = []
+    for _ in range(1000):
+        env.step(np.array([-0.5]))
+        heave.append(float(env.physics.named.data.qpos["deck_heave"][0]))
+    assert np.ptp(heave) > 1.0
+
+
+def _state(**overrides):
+    """A one-world sensor dict: vehicle level above the deck, everything at rest."""
+    state = {
+        "position": np.array([[0.0, 0.0, 5.2]]),
+        "linear_velocity": np.zeros((1, 3)),
+        "orientation": np.array([[1.0, 0.0, 0.0, 0.0]]),
+        "deck_position": np.array([[0.0, 0.0, 5.0]]),
+        "deck_velocity": np.zeros((1, 3)),
+        "deck_angular_velocity": np.zeros((1, 3)),
+        "deck_orientation": np.array([[1.0, 0.0, 0.0, 0.0]]),
+        "altimeter": np.array([[0.2]]),
+    }
+    for i, foot in enumerate(("front_left", "front_right", "rear_right", "rear_left")):
+        x, y = [(0.12, 0.12), (0.12, -0.12), (-0.12, -0.12), (-0.12, 0.12)][i]
+        state[f"foot_{foot}"] = np.array([[x, y, 5.0]])
+    state.update({k: np.asarray(v, float) for k, v in overrides.items()})
+    return state
+
+
+@pytest.mark.parametrize(
+    "overrides, success",
+    [
+        ({"linear_velocity": [[0, 0, -0.9]]}, True),
+        ({"linear_velocity": [[0, 0, -1.1]]}, False),
+        ({"linear_velocity": [[0.45, 0, -0.5]]}, True),
+        ({"linear_velocity": [[0.55, 0, -0.5]]}, False),
+        # The deck rising at 1 m/s under a vehicle sinking at 0.5 m/s: 1.5 m/s relative.
+        ({"linear_velocity": [[0, 0, -0.5]], "deck_velocity": [[0, 0, 1.0]]}, False),
+        # Tilted 12 deg about x.
+        ({"orientation": [[np.cos(np.radians(6)), np.sin(np.radians(6)), 0, 0]]}, False),
+        ({"orientation": [[np.cos(np.radians(4)), np.sin(np.radians(4)), 0, 0]]}, True),
+        ({"foot_front_left": [[3.1, 0.0, 5.0]]}, False),
+    ],
+    ids=["slow", "fast", "drift_ok", "drift", "deck_rising", "tilted", "tilt_ok", "foot_off"],
+)
+def test_touchdown_is_landed_only_within_every_limit(overrides, success):
+    metrics = ship_landing.touchdown_metrics(_state(**overrides))
+    assert bool(metrics["success"][0]) is success
+
+
+def test_touchdown_metrics_report_relative_speeds():
+    metrics = ship_landing.touchdown_metrics(
+        _state(linear_velocity=[[0.3, 0.4, -0.2]], deck_velocity=[[0.0, 0.0, 0.6]])
+    )
+    assert metrics["touchdown_vz_rel_mps"][0] == pytest.approx(0.8)
+    assert metrics["touchdown_vxy_rel_mps"][0] == pytest.approx(0.5)
+
+
+def _reason(name):
+    return np.array([common.REASON_INDEX[name]])
+
+
+def test_sparse_reward_pays_only_at_the_end():
+    state = _state()
+    nan = np.array([np.nan])
+    assert ship_landing.reward("sparse", state, _reason("running"), nan)[0] == 0.0
+    assert ship_landing.reward("sparse", state, _reason("landed"), nan)[0] == 100.0
+    assert ship_landing.reward("sparse", state, _reason("crashed"), np.array([2.0]))[0] == -100.0
+
+
+def test_distance_reward_prefers_lower_and_punishes_hard_crashes_harder():
+    nan = np.array([np.nan])
+    high = _state(altimeter=[[10.085]])
+    low = _state(altimeter=[[2.085]])
+    assert (
+        ship_landing.reward("distance", low, _reason("running"), nan)[0]
+        > (ship_landing.reward("distance", high, _reason("running"), nan)[0])
+    )
+    soft = ship_landing.reward("distance", low, _reason("crashed"), np.array([1.2]))[0]
+    hard = ship_landing.reward("distance", low, _reason("crashed"), np.array([4.0]))[0]
+    assert hard < soft < -100.0
+    scaled = ship_landing.reward("scaled", low, _reason("crashed"), np.array([4.0]))[0]
+    assert scaled == pytest.approx(hard / 100.0)
+
+
+def test_distance_shaping_is_minus_point_01_per_metre_of_clearance():
+    state = _state(altimeter=[[10.085]])
+    value = ship_landing.reward("distance", state, _reason("running"), np.array([np.nan]))[0]
+    assert value == pytest.approx(-0.01 * 10.0)
+
+
+def test_episode_ends_at_first_contact_with_the_touchdown_state():
+    env = mjland.load("ship_landing", "vertical", {"random": 0, "sea_state": 3})
+    time_step = env.reset()
+    while not time_step.last():
+        time_step = env.step(np.array([-0.55]))  # a slow sink onto the deck
+    outcome = env.task.outcome(env.physics)
+    assert outcome["reason"] in ("landed", "crashed")
+    assert outcome["touchdown_vz_rel_mps"] is not None
+    assert outcome["time_to_land_s"] is None or outcome["time_to_land_s"] > 0
+
+
+def test_falling_with_rotors_off_crashes():
+    env = mjland.load("ship_landing", "vertical", {"random": 0, "sea_state": 2})
+    time_step = env.reset()
+    while not time_step.last():
+        time_step = env.step(np.array([-1.0]))
+    outcome = env.task.outcome(env.physics)
+    assert outcome["reason"] == "crashed" and outcome["touchdown_vz_rel_mps"] > 5.0
+    assert time_step.discount == 0.0
+
+
+def test_climbing_away_leaves_the_box():
+    env = mjland.load("ship_landing", "vertical", {"random": 0})
+    time_step = env.reset()
+    while not time_step.last():
+        time_step = env.step(np.array([1.0]))
+    assert env.task.outcome(env.physics)["reason"] == "out_of_bounds"
+
+
+def test_unknown_reward_names_the_choices():
+    with pytest.raises(ValueError, match="sparse, distance, scaled"):
+        mjland.load("ship_landing", "vertical", {"reward": "dense"})
+
+
+def test_pid_lands_in_95_percent_of_40_episodes_over_sea_states_0_to_6():
+    report = evaluate.evaluate("ship_landing/vertical", "pid", episodes=40, seed=1000)
+    assert report["success_rate"] >= 0.95, report["outcomes"]
+    sea_states = collections.Counter(row["sea_state"] for row in report["per_episode"])
+    assert set(sea_states) <= set(range(7)) and len(sea_states) >= 5
+
+
+def test_pid_touchdown_is_gentle_relative_to_the_deck():
+    env = mjland.load("ship_landing", "vertical", {"random": 5, "sea_state": 5})
+    policy = controllers.VerticalLandingPID()
+    episode = evaluate.run_episode(env, policy, seed=5)
+    outcome = episode["outcome"]
+    assert outcome["reason"] == "landed"
+    assert outcome["touchdown_vz_rel_mps"] < 0.6
