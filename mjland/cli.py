@@ -87,6 +87,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
     domain, name = tasks.split_name(args.task)
     policy = resolve(args.policy, args.task)
     env = tasks.load(domain, name, {**_task_kwargs(args.task_kwarg), "random": args.seed})
+    args.camera = args.camera or env.task.video_camera
     if args.camera not in [env.physics.model.camera(i).name for i in range(env.physics.model.ncam)]:
         known = ", ".join(env.physics.model.camera(i).name for i in range(env.physics.model.ncam))
         raise UsageError(f"unknown camera {args.camera!r}; known: {known}")
@@ -160,7 +161,7 @@ def build_parser() -> argparse.ArgumentParser:
     video = commands.add_parser("render", help="render one episode to an MP4")
     policy_options(video)
     video.add_argument("--out", type=Path, default=Path("renders/episode.mp4"))
-    video.add_argument("--camera", default="chase")
+    video.add_argument("--camera", help="camera name (default: the task's video camera)")
     video.add_argument("--depth", action="store_true", help="add a depth panel beside the RGB")
     video.add_argument("--far", type=float, default=30.0, help="depth colour scale limit (m)")
     video.add_argument("--width", type=int, default=480)

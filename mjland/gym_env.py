@@ -48,7 +48,7 @@ class MjlandEnv(gymnasium.Env):
         domain: str,
         task: str,
         render_mode: str | None = None,
-        camera: str = "chase",
+        camera: str | None = None,
         width: int = 640,
         height: int = 480,
         time_limit: float | None = None,
@@ -67,7 +67,7 @@ class MjlandEnv(gymnasium.Env):
         self.action_space = _space(self._env.action_spec())
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self._env.control_timestep())}
-        self._camera, self._size = camera, (height, width)
+        self._camera, self._size = camera or self._env.task.video_camera, (height, width)
         self._renderer = None
 
     @property

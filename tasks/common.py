@@ -50,12 +50,13 @@ class OutcomeTask(base.Task):
     `metric_names` lists the metrics reports summarize, `context_names` what describes the
     episode's draw (sea state, ...): both are declared up front so spec-driven adapters
     (TorchRL) know them before the first episode. `trajectory_key` names the observation that
-    reports plot over time.
+    reports plot over time, `video_camera` the camera videos use by default.
     """
 
     metric_names: tuple[str, ...] = ()
     context_names: tuple[str, ...] = ()
     trajectory_key: str | None = None
+    video_camera: str = "chase"
 
     def __init__(self, random: Any = None, time_limit: float = float("inf")) -> None:
         super().__init__(random=random)
