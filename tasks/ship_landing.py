@@ -26,6 +26,43 @@ Observation:
 | acceleration | (1,) | m/s^2 | accelerometer, body z (specific force) |
 | deck_heave | (2,) | m, m/s | deck heave position (from its mean) and heave rate |
 | rotor_thrust | (1,) | - | mean rotor thrust / 13 N (the motors lag their command) |
+
+Task `full` (6-DoF vehicle, deck heaving, pitching and rolling, wind with gusts)
+
+Action (4,), in [-1, 1], through an inner body-rate loop run every physics step:
+
+| index | name | meaning |
+|---|---|---|
+| 0 | collective | mean rotor thrust, 0 N at -1 to 13 N at +1 (hover about -0.5) |
+| 1 | roll_rate | body roll rate command, +-3 rad/s (about body +x: left side up) |
+| 2 | pitch_rate | body pitch rate command, +-3 rad/s (about body +y: nose down) |
+| 3 | yaw_rate | body yaw rate command, +-1.5 rad/s (positive: counter-clockwise seen from above) |
+
+Rate loop: torque = inertia x gain x (command - gyro), gains 15 /s (roll, pitch) and 8 /s
+(yaw), mixed onto the four rotors with the X-frame geometry and clipped to 0-13 N per rotor.
+With the 0.03 s motor lag a roll/pitch step rises (10-90 %) in 0.08 s with about 4 %
+overshoot and yaw in 0.2 s without overshoot (tests/test_ship_landing.py checks 0.2 s and
+15 %). The loop is proportional only: aerodynamic moments at large tilt and speed (MuJoCo's
+ellipsoid fluid model) leave a tracking error that grows beyond about 45 deg of bank.
+
+Observation (a GNSS/INS + LiDAR pilot's view; deck state from the ship's motion sensor):
+
+| key | shape | unit | meaning |
+|---|---|---|---|
+| relative_position | (3,) | m | vehicle centre of mass minus deck centre, world axes (ENU) |
+| relative_velocity | (3,) | m/s | vehicle velocity minus the deck point's under it, world axes |
+| relative_height | (1,) | m | gear clearance from the altimeter (over the sea when off the deck) |
+| attitude | (3,) | rad | vehicle roll, pitch, yaw (Z-Y-X Euler angles) |
+| angular_velocity | (3,) | rad/s | gyro, body axes |
+| acceleration | (3,) | m/s^2 | accelerometer, body axes (specific force) |
+| deck_attitude | (2,) | rad | deck roll, pitch |
+| deck_heave | (2,) | m, m/s | deck heave position and rate |
+| rotor_thrust | (4,) | - | each rotor's thrust / 13 N (front-left, then clockwise from above) |
+
+Wind (`full`): a mean of `wind` m/s (None: uniform 0-6 m/s per episode) from a uniform
+direction plus Dryden gusts (mjland.wind), applied through MuJoCo's fluid model every physics
+step. Start: 15 m above the mean deck, up to 5 m horizontal offset (uniform over the disc),
+yaw within +-0.25 rad.
 """
 
 from __future__ import annotations
@@ -33,6 +70,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import functools
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -43,7 +81,7 @@ from dm_control.rl import control
 from dm_control.utils import containers
 from dm_env import specs
 
-from mjland import waves
+from mjland import waves, wind
 from mjland.models import scene_path
 from mjland.tasks import common
 
@@ -64,6 +102,15 @@ _BOUNDS_TOP = 45.0  # (m) above the mean deck
 _BELOW_HEIGHT = 5.0  # (m) clearance from which `time_to_land_below_5m_s` counts (the paper's 5 m)
 _WAVE_COMPONENTS = 128  # (-) cosines per wave series
 _WAVE_RAMP = 5.0  # (Seconds) cosine start-up ramp of the deck motion
+_START_OFFSET = 5.0  # (m) largest horizontal start offset from the deck centre (`full`)
+_START_YAW = 0.25  # (rad) largest start yaw magnitude (`full`)
+_MAX_MEAN_WIND = 6.0  # (m/s) mean wind drawn uniformly up to this when `wind` is None
+
+# Inner body-rate loop of `full` (gains in 1/s: torque = inertia * gain * rate error).
+_MAX_RATES = np.array([3.0, 3.0, 1.5])  # (rad/s) roll, pitch, yaw rate at a command of 1
+_RATE_GAINS = np.array([15.0, 15.0, 8.0])  # (1/s) roll, pitch, yaw
+_ARM = 0.156  # (m) rotor offset along x and along y (rotors at (+-0.156, +-0.156))
+_YAW_TORQUE_PER_NEWTON = 0.0201  # (m) reaction torque per newton of thrust (actuator gear[5])
 
 # Touchdown limits (DESIGN.md 3.1).
 _LANDING_VZ = 1.0  # (m/s) |vertical velocity relative to the deck|
@@ -101,9 +148,12 @@ class Config:
     gamma: float | str = 3.3
     reward: str = "distance"
     deck_axes: tuple[float, float, float] = (1.0, 0.0, 0.0)  # heave, pitch, roll on/off
+    free_flight: bool = False  # `full`: 6-DoF vehicle, rate commands, offsets and wind
+    wind: float | None = None  # (m/s) mean wind of `full`; None draws 0-6 m/s per episode
+    gusts: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("hs", "tp"):
+        for name in ("hs", "tp", "wind"):
             value = getattr(self, name)
             if value is not None and (
                 isinstance(value, bool) or not isinstance(value, int | float)
@@ -115,6 +165,10 @@ class Config:
             waves.draw_sea_state(np.random.RandomState(0), self.sea_state)  # validates the code
         if not (isinstance(self.gamma, int | float) or self.gamma == "dnv"):
             raise ValueError(f"gamma must be a number >= 1 or 'dnv', got {self.gamma!r}")
+        if self.wind is not None and self.wind < 0:
+            raise ValueError(f"wind is a mean speed in m/s and must be >= 0, got {self.wind}")
+        if not isinstance(self.gusts, bool):
+            raise ValueError(f"gusts must be true or false, got {self.gusts!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -127,6 +181,14 @@ class EpisodeDraw:
     deck: waves.WaveProfile  # heave (m), pitch (rad), roll (rad): amplitudes (3, K)
     deck_axes: np.ndarray  # (3,) gains that switch deck axes on or off
     start_clearance: float  # (m)
+    start_offset: np.ndarray  # (m) (2,) horizontal start position relative to the deck
+    start_yaw: float  # (rad)
+    mean_wind: np.ndarray  # (m/s) (3,)
+    gusts: waves.WaveProfile  # (m/s) x, y, z gust velocity: amplitudes (3, K)
+
+
+# Still air, for tasks without wind: zero gust amplitudes (the draws come from a fixed RNG).
+_NO_GUSTS = wind.draw_wind(np.random.RandomState(0), 0.0, gusts=False)[1]
 
 
 # -- Array functions: every argument and result has a leading world axis N. ------------------
@@ -140,7 +202,67 @@ def draw_episode(random: Any, config: Config) -> EpisodeDraw:
     )
     deck = waves.WaveProfile.stack([motion[axis] for axis in ("heave", "pitch", "roll")])
     clearance = _START_CLEARANCE + random.uniform(-_START_CLEARANCE_NOISE, _START_CLEARANCE_NOISE)
-    return EpisodeDraw(code, hs, tp, deck, np.asarray(config.deck_axes, float), float(clearance))
+    offset, yaw, mean_wind, gusts = np.zeros(2), 0.0, np.zeros(3), _NO_GUSTS
+    if config.free_flight:
+        radius = _START_OFFSET * math.sqrt(random.uniform())  # uniform over the disc
+        bearing = random.uniform(0.0, 2.0 * math.pi)
+        offset = radius * np.array([math.cos(bearing), math.sin(bearing)])
+        yaw = random.uniform(-_START_YAW, _START_YAW)
+        speed = random.uniform(0.0, _MAX_MEAN_WIND) if config.wind is None else config.wind
+        mean_wind, gusts = wind.draw_wind(random, speed, gusts=config.gusts)
+    return EpisodeDraw(
+        code,
+        hs,
+        tp,
+        deck,
+        np.asarray(config.deck_axes, float),
+        float(clearance),
+        offset,
+        float(yaw),
+        mean_wind,
+        gusts,
+    )
+
+
+def wind_velocity(mean: np.ndarray, gusts: waves.WaveProfile, time: np.ndarray) -> np.ndarray:
+    """Returns the wind velocity (N, 3) in m/s at times (N,): mean (N, 3) plus gusts (N, 3, K)."""
+    return mean + gusts.position(np.asarray(time, float)[:, None])
+
+
+def rotor_thrusts(
+    collective: np.ndarray, rates: np.ndarray, gyro: np.ndarray, inertia: np.ndarray
+) -> np.ndarray:
+    """Returns the four rotor thrusts (N, 4) in N of the body-rate loop.
+
+    collective (N,): mean rotor thrust in N; rates (N, 3): roll/pitch/yaw rate commands in
+    rad/s; gyro (N, 3): measured body rates; inertia (3,) principal moments (kg m^2). The
+    torque demand is mixed with the X-frame geometry (rotor order front-left, front-right,
+    rear-right, rear-left) and each rotor clipped to its 0-13 N range.
+    """
+    torque = inertia * _RATE_GAINS * (rates - gyro)
+    roll = torque[:, 0] / (4 * _ARM)
+    pitch = torque[:, 1] / (4 * _ARM)
+    yaw = torque[:, 2] / (4 * _YAW_TORQUE_PER_NEWTON)
+    c = collective
+    thrust = np.stack(
+        [
+            c + roll - pitch + yaw,
+            c - roll - pitch - yaw,
+            c - roll + pitch + yaw,
+            c + roll + pitch - yaw,
+        ],
+        axis=1,
+    )
+    return np.clip(thrust, 0.0, _MAX_ROTOR_THRUST)
+
+
+def euler_angles(quat: np.ndarray) -> np.ndarray:
+    """Returns Z-Y-X Euler angles (roll, pitch, yaw) (N, 3) of quaternions (N, 4) (w, x, y, z)."""
+    w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.stack([roll, pitch, yaw], axis=1)
 
 
 def deck_reference(
@@ -188,6 +310,21 @@ def observe_vertical(sensors: Mapping[str, np.ndarray], thrust: np.ndarray) -> d
         "acceleration": sensors["accelerometer"][:, 2:3],
         "deck_heave": np.concatenate([sensors["deck_heave"], sensors["deck_heave_rate"]], axis=1),
         "rotor_thrust": thrust.mean(axis=1, keepdims=True) / _MAX_ROTOR_THRUST,
+    }
+
+
+def observe_full(sensors: Mapping[str, np.ndarray], thrust: np.ndarray) -> dict:
+    """Returns the `full` observation (table in the module docstring) for N worlds."""
+    return {
+        "relative_position": sensors["position"] - sensors["deck_position"],
+        "relative_velocity": sensors["linear_velocity"] - deck_point_velocity(sensors),
+        "relative_height": relative_height(sensors)[:, None],
+        "attitude": euler_angles(sensors["orientation"]),
+        "angular_velocity": sensors["gyro"],
+        "acceleration": sensors["accelerometer"],
+        "deck_attitude": np.concatenate([sensors["deck_roll"], sensors["deck_pitch"]], axis=1),
+        "deck_heave": np.concatenate([sensors["deck_heave"], sensors["deck_heave_rate"]], axis=1),
+        "rotor_thrust": thrust / _MAX_ROTOR_THRUST,
     }
 
 
@@ -294,6 +431,7 @@ class _Indices:
             [mujoco.mj_name2id(model.ptr, actuator, n) for n in pair] for pair in _DECK_SERVOS
         ]
         self.position_servos, self.velocity_servos = np.array(servos).T
+        self.vehicle = mujoco.mj_name2id(model.ptr, mujoco.mjtObj.mjOBJ_BODY, "quadrotor")
 
 
 class Physics(engine.Physics):
@@ -301,6 +439,9 @@ class Physics(engine.Physics):
 
     _deck: waves.WaveProfile | None = None
     _deck_axes: np.ndarray = np.zeros(3)
+    _mean_wind: np.ndarray = np.zeros(3)
+    _gusts: waves.WaveProfile | None = None
+    _rate_command: np.ndarray | None = None  # (4,) collective N, roll/pitch/yaw rate rad/s
     _index: _Indices | None = None
     _touchdown: dict[str, np.ndarray] | None = None
     _touchdown_time: float | None = None
@@ -336,22 +477,34 @@ class Physics(engine.Physics):
         """Returns the deck centre's height above sea level in m."""
         return float(self.named.data.sensordata["deck_position"][2])
 
-    def begin_episode(self, draw: EpisodeDraw) -> None:
+    def begin_episode(self, draw: EpisodeDraw, free_flight: bool) -> None:
         """Puts the deck on its wave references and the vehicle at rest above it."""
         self._deck, self._deck_axes = draw.deck, draw.deck_axes
+        self._mean_wind, self._gusts = draw.mean_wind, draw.gusts if free_flight else None
+        self._rate_command = None
         self._touchdown = self._touchdown_time = None
         data = self.named.data
         data.qpos[list(_DECK_JOINTS)] = 0.0
         height = _MEAN_DECK_HEIGHT + draw.start_clearance + _GEAR_DEPTH
-        if mujoco.mj_name2id(self.model.ptr, mujoco.mjtObj.mjOBJ_JOINT, "vertical") >= 0:
-            data.qpos["vertical"] = height
+        if free_flight:
+            data.qpos["root"][:3] = (*draw.start_offset, height)
+            half = draw.start_yaw / 2.0
+            data.qpos["root"][3:] = (math.cos(half), 0.0, 0.0, math.sin(half))
         else:
-            data.qpos["root"][:3] = (0.0, 0.0, height)
-            data.qpos["root"][3:] = (1.0, 0.0, 0.0, 0.0)
+            data.qpos["vertical"] = height
         hover = self.hover_thrust()
         data.act[list(_ROTORS)] = hover
         data.ctrl[list(_ROTORS)] = hover
         self._drive_deck()
+        self._drive_wind()
+
+    def set_rate_command(self, command: np.ndarray) -> None:
+        """Sets the rate loop's command: collective thrust (N per rotor), body rates (rad/s)."""
+        self._rate_command = np.asarray(command, float)
+
+    def inertia(self) -> np.ndarray:
+        """Returns the vehicle's principal moments of inertia (3,) in kg m^2."""
+        return self.model.body_inertia[self.index.vehicle].copy()
 
     def hover_thrust(self) -> float:
         """Returns the per-rotor thrust in N that balances the vehicle's weight."""
@@ -363,6 +516,20 @@ class Physics(engine.Physics):
         if self._touchdown is None:
             return None
         return self._touchdown, self._touchdown_time
+
+    def _drive_wind(self) -> None:
+        if self._gusts is None:
+            return
+        velocity = wind_velocity(self._mean_wind[None], self._gusts, np.array([self.time()]))
+        self.model.opt.wind[:] = velocity[0]
+
+    def _drive_rotors(self) -> None:
+        if self._rate_command is None:
+            return
+        command = self._rate_command[None]
+        gyro = self.data.sensordata[self.index.layout.slices["gyro"]][None]
+        thrust = rotor_thrusts(command[:, 0], command[:, 1:], gyro, self.inertia())
+        self.data.ctrl[self.index.rotors] = thrust[0]
 
     def _drive_deck(self) -> None:
         if self._deck is None:
@@ -381,6 +548,8 @@ class Physics(engine.Physics):
         with self.check_invalid_state():
             for _ in range(nstep):
                 self._drive_deck()
+                self._drive_wind()
+                self._drive_rotors()
                 before = self.data.sensordata.copy() if self._touchdown is None else None
                 time_before = self.data.time
                 mujoco.mj_step2(self.model.ptr, self.data.ptr)
@@ -404,7 +573,7 @@ class ShipLanding(common.OutcomeTask):
         "landing_error_m",
         "tilt_deg",
     )
-    context_names = ("sea_state", "hs_m", "tp_s")
+    context_names = ("sea_state", "hs_m", "tp_s", "wind_mps")
     trajectory_key = "relative_height"
 
     def __init__(self, config: Config, random: Any = None) -> None:
@@ -418,21 +587,29 @@ class ShipLanding(common.OutcomeTask):
     def initialize_episode(self, physics: Physics) -> None:
         self.reset_outcome()
         draw = draw_episode(self.random, self._config)
-        physics.begin_episode(draw)
+        physics.begin_episode(draw, self._config.free_flight)
         self._metrics["sea_state"] = float(draw.sea_state)
         self._metrics["hs_m"] = draw.hs
         self._metrics["tp_s"] = draw.tp
+        self._metrics["wind_mps"] = float(np.linalg.norm(draw.mean_wind))
         self._below_since = None
         self._last_reason = np.array([common.REASON_INDEX["running"]])
         self._touchdown_vz = np.array([np.nan])
         self._sensors = None
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
+        if self._config.free_flight:
+            names = "collective\troll_rate\tpitch_rate\tyaw_rate"
+            return specs.BoundedArray((4,), np.float64, -1.0, 1.0, name=names)
         return specs.BoundedArray((1,), np.float64, -1.0, 1.0, name="collective")
 
     def before_step(self, action: np.ndarray, physics: Physics) -> None:
-        collective = float(np.clip(np.asarray(action, float).reshape(-1)[0], -1.0, 1.0))
-        physics.set_rotor_thrust_command(_MAX_ROTOR_THRUST * (collective + 1.0) / 2.0)
+        action = np.clip(np.asarray(action, float).reshape(-1), -1.0, 1.0)
+        collective = _MAX_ROTOR_THRUST * (action[0] + 1.0) / 2.0
+        if self._config.free_flight:
+            physics.set_rate_command(np.concatenate([[collective], action[1:4] * _MAX_RATES]))
+        else:
+            physics.set_rotor_thrust_command(collective)
 
     def _step_sensors(self, physics: Physics) -> dict[str, np.ndarray]:
         # after_step reads the sensors once; the reward and observation of that step reuse them.
@@ -470,7 +647,8 @@ class ShipLanding(common.OutcomeTask):
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         sensors = self._step_sensors(physics)
-        return common.fresh_observation(observe_vertical(sensors, physics.rotor_thrust()))
+        observe = observe_full if self._config.free_flight else observe_vertical
+        return common.fresh_observation(observe(sensors, physics.rotor_thrust()))
 
     def get_reward(self, physics: Physics) -> float:
         kind = self._config.reward
@@ -529,3 +707,34 @@ def vertical(
     """
     config = Config(sea_state=sea_state, hs=hs, tp=tp, gamma=gamma, reward=reward)
     return _make("vertical", config, random, environment_kwargs)
+
+
+@SUITE.add("benchmarking")
+def full(
+    sea_state: int | None = None,
+    hs: float | None = None,
+    tp: float | None = None,
+    gamma: float | str = 3.3,
+    reward: str = "distance",
+    wind: float | None = None,
+    gusts: bool = True,
+    random: Any = None,
+    environment_kwargs: Mapping[str, Any] | None = None,
+) -> control.Environment:
+    """Returns the 6-DoF landing task: rate commands, a pitching and rolling deck, wind.
+
+    sea_state, hs, tp, gamma, reward: as `vertical`. wind: mean wind speed in m/s (None draws
+    0-6 m/s per episode); gusts: add Dryden gusts to it.
+    """
+    config = Config(
+        sea_state=sea_state,
+        hs=hs,
+        tp=tp,
+        gamma=gamma,
+        reward=reward,
+        deck_axes=(1.0, 1.0, 1.0),
+        free_flight=True,
+        wind=wind,
+        gusts=gusts,
+    )
+    return _make("full", config, random, environment_kwargs)

@@ -252,3 +252,108 @@ def test_pid_touchdown_is_gentle_relative_to_the_deck():
     outcome = episode["outcome"]
     assert outcome["reason"] == "landed"
     assert outcome["touchdown_vz_rel_mps"] < 0.6
+
+
+# -- ship_landing/full: rate loop, wind, PID. -------------------------------------------------
+
+
+def _calm_full(seed=0, **kwargs):
+    kwargs = {"random": seed, "sea_state": 0, "wind": 0.0, "gusts": False, **kwargs}
+    env = mjland.load("ship_landing", "full", kwargs)
+    env.reset()
+    return env
+
+
+def _hover_action(env, rates=(0.0, 0.0, 0.0)):
+    hover = env.physics.hover_thrust()
+    return np.array([2.0 * hover / 13.0 - 1.0, *rates])
+
+
+@pytest.mark.parametrize("axis", [0, 1], ids=["roll", "pitch"])
+def test_rate_loop_tracks_a_roll_or_pitch_step_within_rise_time_and_overshoot(axis):
+    env = _calm_full()
+    command = np.zeros(3)
+    command[axis] = 0.5  # 1.5 rad/s
+    rates = []
+    for _ in range(20):  # 0.4 s
+        time_step = env.step(_hover_action(env, command))
+        rates.append(time_step.observation["angular_velocity"][axis])
+    rates = np.array(rates) / 1.5
+    times = 0.02 * np.arange(1, len(rates) + 1)
+    rise = times[np.argmax(rates >= 0.9)] - times[np.argmax(rates >= 0.1)]
+    assert rise <= 0.2
+    assert rates.max() <= 1.15
+    assert abs(rates[-1] - 1.0) < 0.05
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0], ids=["left", "right"])
+def test_rate_loop_tracks_yaw_rate_commands_of_both_signs(sign):
+    env = _calm_full()
+    for _ in range(40):  # 0.8 s
+        time_step = env.step(_hover_action(env, (0.0, 0.0, 0.5 * sign)))
+    assert time_step.observation["angular_velocity"][2] == pytest.approx(0.75 * sign, rel=0.1)
+
+
+def test_rotor_mix_of_a_roll_torque_raises_the_left_rotors():
+    thrust = ship_landing.rotor_thrusts(
+        np.array([3.0]), np.array([[1.0, 0.0, 0.0]]), np.zeros((1, 3)), np.ones(3) * 0.02
+    )[0]
+    front_left, front_right, rear_right, rear_left = thrust
+    assert front_left == rear_left > 3.0 > front_right == rear_right
+    assert thrust.mean() == pytest.approx(3.0)
+
+
+def _drift(env, steps=100):
+    start = env.physics.vehicle_position()
+    for _ in range(steps):
+        env.step(_hover_action(env))
+    return env.physics.vehicle_position() - start
+
+
+def test_steady_wind_pushes_a_hovering_vehicle_downwind():
+    env = _calm_full(wind=5.0)
+    wind = env.physics._mean_wind
+    drift = _drift(env)
+    downwind = float(np.dot(drift[:2], wind[:2] / np.linalg.norm(wind[:2])))
+    assert downwind > 0.3
+    unit = wind[:2] / np.linalg.norm(wind[:2])
+    crosswind = drift[0] * unit[1] - drift[1] * unit[0]
+    assert abs(crosswind) < 0.1 * downwind
+
+
+def test_still_air_leaves_a_hovering_vehicle_in_place():
+    env = _calm_full(wind=0.0)
+    assert np.linalg.norm(_drift(env)[:2]) < 0.01
+
+
+def test_gusts_vary_the_wind_around_its_mean():
+    env = _calm_full(wind=5.0, gusts=True)
+    speeds = []
+    for _ in range(200):
+        env.step(_hover_action(env))
+        speeds.append(env.physics.model.opt.wind.copy())
+    speeds = np.array(speeds)
+    assert np.std(speeds[:, 0]) + np.std(speeds[:, 1]) > 0.05
+    assert np.linalg.norm(speeds.mean(axis=0)[:2]) == pytest.approx(5.0, abs=1.0)
+
+
+def test_full_deck_pitches_and_rolls():
+    env = mjland.load("ship_landing", "full", {"random": 0, "sea_state": 5})
+    env.reset()
+    angles = []
+    for _ in range(500):
+        time_step = env.step(_hover_action(env))
+        angles.append(time_step.observation["deck_attitude"].copy())
+    assert np.ptp(np.array(angles), axis=0).min() > np.radians(1.0)
+
+
+def test_full_pid_lands_in_90_percent_of_40_episodes_over_sea_states_0_to_5():
+    successes = 0
+    for sea_state in range(6):
+        episodes = 7 if sea_state < 4 else 6  # 7 * 4 + 6 * 2 = 40
+        report = evaluate.evaluate(
+            "ship_landing/full", "pid", episodes, seed=2000 + 100 * sea_state,
+            task_kwargs={"sea_state": sea_state},
+        )  # fmt: skip
+        successes += round(report["success_rate"] * episodes)
+    assert successes >= 36
