@@ -99,13 +99,9 @@ class MjlandEnv(gymnasium.Env):
         if time_step.last():
             outcome = self._env.task.outcome(self._env.physics)
             info = {"outcome": outcome, "is_success": bool(outcome["success"])}
-        return (
-            self._observation(time_step.observation),
-            float(time_step.reward),
-            terminated,
-            (truncated),
-            info,
-        )
+        # dm_control restarts after LAST; stepping on (Gymnasium leaves that undefined) gives 0.
+        reward = 0.0 if time_step.reward is None else float(time_step.reward)
+        return self._observation(time_step.observation), reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
