@@ -6,7 +6,7 @@ STAMP := $(VENV)/.mjland-installed
 # torch first and pinned: torchrl 0.14.1's compiled parts need torch 2.14.
 TORCH := torch==2.14.1
 
-.PHONY: demo test lint clean
+.PHONY: demo test lint bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -20,6 +20,8 @@ demo: $(STAMP)
 	$(BIN)/mjland render ship_landing/vertical --policy pid --seed 7 \
 		--task-kwarg sea_state=5 --depth --out renders/ship_landing_vertical.mp4 \
 		--still renders/ship_landing_vertical.png
+	$(BIN)/mjland render ship_landing/full --policy pid --seed 7 \
+		--task-kwarg sea_state=5 --depth --out renders/ship_landing_full.mp4
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -27,6 +29,9 @@ lint: $(STAMP)
 
 test: lint
 	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/env_speed.py
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info .pytest_cache .ruff_cache
