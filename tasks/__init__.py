@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import inspect
@@ -10,9 +11,10 @@ from collections.abc import Mapping
 from types import ModuleType
 from typing import Any
 
+import mujoco
 from dm_control.rl import control
 
-from mjland.models import MODELS_DIR
+from mjland.models import scene_path
 
 
 def _discover() -> dict[str, ModuleType]:
@@ -74,15 +76,23 @@ def load(
     return DOMAINS[domain].SUITE[task](environment_kwargs=environment_kwargs, **kwargs)
 
 
-def task_hash(domain: str, task: str) -> str:
-    """Returns 8 hex digits over the domain's model XML and task source.
+# Core modules whose code shapes every task's episodes (sea, wind); domains' own code is added.
+_CORE_SOURCES = ("mjland.waves", "mjland.wind")
 
+
+@functools.cache
+def task_hash(domain: str, task: str) -> str:
+    """Returns 8 hex digits over the domain's model XML and the task code.
+
+    The model part is the domain's scene with its includes inlined (so other domains' models
+    do not change it); the code part is the domain module and the core modules it builds on.
     Results are comparable only when their hashes match.
     """
     check(domain, task)
     digest = hashlib.sha256(task.encode())
-    for path in sorted(MODELS_DIR.rglob("*.xml")):
-        digest.update(path.read_bytes())
+    scene = mujoco.MjSpec.from_file(str(scene_path(domain)))
+    digest.update(scene.to_xml().encode())
     digest.update(inspect.getsource(DOMAINS[domain]).encode())
-    digest.update(inspect.getsource(importlib.import_module("mjland.waves")).encode())
+    for name in _CORE_SOURCES:
+        digest.update(inspect.getsource(importlib.import_module(name)).encode())
     return digest.hexdigest()[:8]
