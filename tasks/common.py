@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import collections
-import inspect
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -41,6 +40,83 @@ class SensorLayout:
     def split(self, sensordata: np.ndarray) -> dict[str, np.ndarray]:
         """Returns {name: array (N, dim)} views of a (N, nsensordata) array."""
         return {name: sensordata[:, index] for name, index in self.slices.items()}
+
+
+class SimArrays:
+    """(N, ...) arrays over the MuJoCo state of N worlds: what task logic reads and writes.
+
+    For a dm_control Physics they are views of its data with a leading axis of 1; for
+    mujoco.batch they are the batch's bound fields. `wind` is each world's `opt.wind`.
+    """
+
+    def __init__(
+        self,
+        qpos: np.ndarray,
+        qvel: np.ndarray,
+        act: np.ndarray,
+        ctrl: np.ndarray,
+        sensordata: np.ndarray,
+        time: Callable[[], np.ndarray],
+        wind: np.ndarray,
+    ) -> None:
+        self.qpos, self.qvel, self.act, self.ctrl = qpos, qvel, act, ctrl
+        self.sensordata, self.wind = sensordata, wind
+        self._time = time
+
+    @classmethod
+    def of_physics(cls, physics: Any) -> SimArrays:
+        """Returns views of one dm_control Physics as a single world."""
+        data = physics.data
+        return cls(
+            data.qpos[None],
+            data.qvel[None],
+            data.act[None],
+            data.ctrl[None],
+            data.sensordata[None],
+            lambda: np.array([physics.data.time]),
+            physics.model.opt.wind[None],
+        )
+
+    def time(self) -> np.ndarray:
+        """Returns each world's simulation time (N,) in s."""
+        return self._time()
+
+
+class Worlds:
+    """Episode bookkeeping of N worlds: each one's reason and metrics, as (N,) arrays.
+
+    A domain subclasses it with the state its logic carries between physics steps; the
+    dm_control task runs one world, the batched env N, through the same methods.
+    """
+
+    metric_names: tuple[str, ...] = ()
+    context_names: tuple[str, ...] = ()
+
+    def __init__(self, num_worlds: int) -> None:
+        self.num_worlds = num_worlds
+        self.reason = np.zeros(num_worlds, dtype=np.int64)  # indices into REASONS
+        self.values = {
+            name: np.full(num_worlds, np.nan) for name in (*self.metric_names, *self.context_names)
+        }
+
+    def clear(self, ids: np.ndarray) -> None:
+        """Forgets the outcome of worlds `ids` (their episodes start again)."""
+        self.reason[ids] = REASON_INDEX["running"]
+        for values in self.values.values():
+            values[ids] = np.nan
+
+    def running(self) -> np.ndarray:
+        """Returns whether each world's episode is still running (N,)."""
+        return self.reason == REASON_INDEX["running"]
+
+    def outcome(self, world: int) -> dict[str, Any]:
+        """Returns world's {"success", "reason", metrics...}; metrics that do not apply are None."""
+        reason = REASONS[self.reason[world]]
+        metrics = {
+            name: (None if np.isnan(values[world]) else float(values[world]))
+            for name, values in self.values.items()
+        }
+        return {"success": reason in SUCCESS_REASONS, "reason": reason, **metrics}
 
 
 class OutcomeTask(base.Task):
@@ -84,10 +160,23 @@ class OutcomeTask(base.Task):
         return {"success": reason in SUCCESS_REASONS, "reason": reason, **self._metrics}
 
 
-def task_kwarg_names(factory: Callable[..., Any]) -> list[str]:
-    """Returns the keyword arguments a task factory accepts, excluding the env-level ones."""
-    params = inspect.signature(factory).parameters
-    return [name for name in params if name not in ("environment_kwargs",)]
+class WorldsTask(OutcomeTask):
+    """A dm_control task that runs one world of its domain's `Worlds` logic.
+
+    Subclasses build `self.worlds` (N = 1) in `initialize_episode`; termination and outcome
+    are read from it, so they are the batched env's to the bit.
+    """
+
+    worlds: Worlds | None = None
+
+    def get_termination(self, physics: Any) -> float | None:
+        return 0.0 if self.worlds is not None and not self.worlds.running()[0] else None
+
+    def outcome(self, physics: Any) -> dict[str, Any]:
+        result = self.worlds.outcome(0)
+        if result["reason"] == "running" and physics.data.time >= self._time_limit - 1e-9:
+            result["reason"] = "timeout"
+        return result
 
 
 def make_environment(

@@ -420,150 +420,35 @@ def reward(
 
 
 class _Indices:
-    """Model addresses the hot path uses, resolved once per physics (named indexing is slow)."""
+    """Model addresses the hot path uses, resolved once per model (named indexing is slow)."""
 
     def __init__(self, model: Any) -> None:
+        model = getattr(model, "ptr", model)
         self.layout = common.SensorLayout(model)
-        actuator = mujoco.mjtObj.mjOBJ_ACTUATOR
-        self.rotors = np.array([mujoco.mj_name2id(model.ptr, actuator, n) for n in _ROTORS])
+
+        def find(kind: Any, name: str) -> int:
+            return mujoco.mj_name2id(model, kind, name)
+
+        actuator, joint = mujoco.mjtObj.mjOBJ_ACTUATOR, mujoco.mjtObj.mjOBJ_JOINT
+        self.rotors = np.array([find(actuator, name) for name in _ROTORS])
         self.rotor_act = model.actuator_actadr[self.rotors]
-        servos = [
-            [mujoco.mj_name2id(model.ptr, actuator, n) for n in pair] for pair in _DECK_SERVOS
-        ]
+        servos = [[find(actuator, name) for name in pair] for pair in _DECK_SERVOS]
         self.position_servos, self.velocity_servos = np.array(servos).T
-        self.vehicle = mujoco.mj_name2id(model.ptr, mujoco.mjtObj.mjOBJ_BODY, "quadrotor")
+        self.deck_qpos = model.jnt_qposadr[[find(joint, name) for name in _DECK_JOINTS]]
+        self.vertical = find(joint, "vertical") >= 0
+        root = find(joint, "vertical" if self.vertical else "root")
+        self.vehicle_qpos = model.jnt_qposadr[root]
+        vehicle = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "quadrotor")
+        self.inertia = model.body_inertia[vehicle].copy()
+        self.hover = float(model.body_subtreemass[vehicle] * -model.opt.gravity[2] / len(_ROTORS))
 
 
-class Physics(engine.Physics):
-    """Ship-landing physics: deck servos driven every physics step, touchdown detected per step."""
+class ShipLandingWorlds(common.Worlds):
+    """N ship-landing worlds: their deck motion, wind, rate commands and touchdowns.
 
-    _deck: waves.WaveProfile | None = None
-    _deck_axes: np.ndarray = np.zeros(3)
-    _mean_wind: np.ndarray = np.zeros(3)
-    _gusts: waves.WaveProfile | None = None
-    _rate_command: np.ndarray | None = None  # (4,) collective N, roll/pitch/yaw rate rad/s
-    _index: _Indices | None = None
-    _touchdown: dict[str, np.ndarray] | None = None
-    _touchdown_time: float | None = None
-
-    @property
-    def index(self) -> _Indices:
-        """Returns the resolved model addresses (built once per physics)."""
-        if self._index is None:
-            self._index = _Indices(self.model)
-        return self._index
-
-    def sensor_layout(self) -> common.SensorLayout:
-        """Returns the sensordata slices by name."""
-        return self.index.layout
-
-    def sensors(self) -> dict[str, np.ndarray]:
-        """Returns every sensor as a (1, dim) array (a fresh copy)."""
-        return self.index.layout.split(self.data.sensordata[None].copy())
-
-    def rotor_thrust(self) -> np.ndarray:
-        """Returns the four rotors' current thrust (1, 4) in N (motor-lag states)."""
-        return self.data.act[self.index.rotor_act][None].copy()
-
-    def set_rotor_thrust_command(self, thrust: np.ndarray) -> None:
-        """Sets the four rotors' thrust commands in N (order: front-left, clockwise)."""
-        self.data.ctrl[self.index.rotors] = thrust
-
-    def vehicle_position(self) -> np.ndarray:
-        """Returns the vehicle's centre of mass position (3,) in m, world frame."""
-        return self.named.data.sensordata["position"].copy()
-
-    def deck_height(self) -> float:
-        """Returns the deck centre's height above sea level in m."""
-        return float(self.named.data.sensordata["deck_position"][2])
-
-    def begin_episode(self, draw: EpisodeDraw, free_flight: bool) -> None:
-        """Puts the deck on its wave references and the vehicle at rest above it."""
-        self._deck, self._deck_axes = draw.deck, draw.deck_axes
-        self._mean_wind, self._gusts = draw.mean_wind, draw.gusts if free_flight else None
-        self._rate_command = None
-        self._touchdown = self._touchdown_time = None
-        data = self.named.data
-        data.qpos[list(_DECK_JOINTS)] = 0.0
-        height = _MEAN_DECK_HEIGHT + draw.start_clearance + _GEAR_DEPTH
-        if free_flight:
-            data.qpos["root"][:3] = (*draw.start_offset, height)
-            half = draw.start_yaw / 2.0
-            data.qpos["root"][3:] = (math.cos(half), 0.0, 0.0, math.sin(half))
-        else:
-            data.qpos["vertical"] = height
-        hover = self.hover_thrust()
-        data.act[list(_ROTORS)] = hover
-        data.ctrl[list(_ROTORS)] = hover
-        self._drive_deck()
-        self._drive_wind()
-
-    def set_rate_command(self, command: np.ndarray) -> None:
-        """Sets the rate loop's command: collective thrust (N per rotor), body rates (rad/s)."""
-        self._rate_command = np.asarray(command, float)
-
-    def inertia(self) -> np.ndarray:
-        """Returns the vehicle's principal moments of inertia (3,) in kg m^2."""
-        return self.model.body_inertia[self.index.vehicle].copy()
-
-    def hover_thrust(self) -> float:
-        """Returns the per-rotor thrust in N that balances the vehicle's weight."""
-        mass = self.named.model.body_subtreemass["quadrotor"]
-        return float(mass * -self.model.opt.gravity[2] / len(_ROTORS))
-
-    def touchdown(self) -> tuple[dict[str, np.ndarray], float] | None:
-        """Returns (sensors just before the first contact, its time) or None before contact."""
-        if self._touchdown is None:
-            return None
-        return self._touchdown, self._touchdown_time
-
-    def _drive_wind(self) -> None:
-        if self._gusts is None:
-            return
-        velocity = wind_velocity(self._mean_wind[None], self._gusts, np.array([self.time()]))
-        self.model.opt.wind[:] = velocity[0]
-
-    def _drive_rotors(self) -> None:
-        if self._rate_command is None:
-            return
-        command = self._rate_command[None]
-        gyro = self.data.sensordata[self.index.layout.slices["gyro"]][None]
-        thrust = rotor_thrusts(command[:, 0], command[:, 1:], gyro, self.inertia())
-        self.data.ctrl[self.index.rotors] = thrust[0]
-
-    def _drive_deck(self) -> None:
-        if self._deck is None:
-            return
-        position, velocity = deck_reference(self._deck, self._deck_axes, np.array([self.time()]))
-        self.data.ctrl[self.index.position_servos] = position[0]
-        self.data.ctrl[self.index.velocity_servos] = velocity[0]
-
-    def step(self, nstep: int = 1) -> None:
-        """Advances nstep physics steps, refreshing deck references and watching for contact.
-
-        Each step follows dm_control's legacy stepping (mj_step2 then mj_step1), so sensors stay
-        in sync with the state. Touch sensors computed in a step's mj_step2 see the contacts of
-        the state before it, so the snapshot taken before that step is the touchdown state.
-        """
-        with self.check_invalid_state():
-            for _ in range(nstep):
-                self._drive_deck()
-                self._drive_wind()
-                self._drive_rotors()
-                before = self.data.sensordata.copy() if self._touchdown is None else None
-                time_before = self.data.time
-                mujoco.mj_step2(self.model.ptr, self.data.ptr)
-                mujoco.mj_step1(self.model.ptr, self.data.ptr)
-                if (
-                    before is not None
-                    and touched(self.index.layout.split(self.data.sensordata[None]))[0]
-                ):
-                    self._touchdown = self.sensor_layout().split(before[None])
-                    self._touchdown_time = time_before
-
-
-class ShipLanding(common.OutcomeTask):
-    """Land on the deck: gently, level and on the helideck, before the time limit."""
+    Every method works on all N worlds at once through common.SimArrays; the dm_control task
+    runs N = 1 and the batched env N, so both step through exactly this code.
+    """
 
     metric_names = (
         "time_to_land_s",
@@ -574,86 +459,224 @@ class ShipLanding(common.OutcomeTask):
         "tilt_deg",
     )
     context_names = ("sea_state", "hs_m", "tp_s", "wind_mps")
+
+    def __init__(self, config: Config, model: Any, num_worlds: int) -> None:
+        super().__init__(num_worlds)
+        self.config = config
+        self.index = _Indices(model)
+        self._draws: list[EpisodeDraw | None] = [None] * num_worlds
+        self.deck: waves.WaveProfile | None = None
+        self.gusts: waves.WaveProfile | None = None
+        self.deck_axes = np.zeros((num_worlds, 3))
+        self.mean_wind = np.zeros((num_worlds, 3))
+        self.rate_command = np.zeros((num_worlds, 4))  # collective N, body rates rad/s
+        self.touchdown = np.full((num_worlds, self.index.layout.size), np.nan)
+        self.touchdown_time = np.full(num_worlds, np.nan)
+        self.below_since = np.full(num_worlds, np.nan)
+        self.touchdown_vz = np.full(num_worlds, np.nan)  # of this step's classification
+        self.just_ended = np.zeros(num_worlds, dtype=bool)  # episodes this step ended
+
+    def begin(self, sim: common.SimArrays, ids: np.ndarray, draws: list[EpisodeDraw]) -> None:
+        """Starts episodes in worlds `ids`: deck level on its references, vehicle at rest."""
+        index = self.index
+        self.clear(ids)
+        for world, draw in zip(ids, draws, strict=True):
+            self._draws[world] = draw
+            sim.qpos[world, index.deck_qpos] = 0.0
+            height = _MEAN_DECK_HEIGHT + draw.start_clearance + _GEAR_DEPTH
+            start = index.vehicle_qpos
+            if index.vertical:
+                sim.qpos[world, start] = height
+            else:
+                half = draw.start_yaw / 2.0
+                pose = (*draw.start_offset, height, math.cos(half), 0.0, 0.0, math.sin(half))
+                sim.qpos[world, start : start + 7] = pose
+            sim.act[world, index.rotor_act] = index.hover
+            sim.ctrl[world, index.rotors] = index.hover
+            self.rate_command[world] = (index.hover, 0.0, 0.0, 0.0)
+            self.deck_axes[world] = draw.deck_axes
+            self.mean_wind[world] = draw.mean_wind
+            self.values["sea_state"][world] = draw.sea_state
+            self.values["hs_m"][world] = draw.hs
+            self.values["tp_s"][world] = draw.tp
+            self.values["wind_mps"][world] = float(np.linalg.norm(draw.mean_wind))
+        self.touchdown[ids] = np.nan
+        self.touchdown_time[ids] = self.below_since[ids] = self.touchdown_vz[ids] = np.nan
+        self.just_ended[ids] = False
+        started = [draw for draw in self._draws if draw is not None]
+        if len(started) == self.num_worlds:
+            self.deck = waves.WaveProfile.stack([draw.deck for draw in started])
+            self.gusts = waves.WaveProfile.stack([draw.gusts for draw in started])
+            self.drive(sim)
+
+    def apply_action(self, sim: common.SimArrays, action: np.ndarray) -> None:
+        """Turns actions (N, 1) or (N, 4) in [-1, 1] into rotor or rate-loop commands."""
+        action = np.clip(np.asarray(action, float).reshape(self.num_worlds, -1), -1.0, 1.0)
+        collective = _MAX_ROTOR_THRUST * (action[:, 0] + 1.0) / 2.0
+        if self.config.free_flight:
+            self.rate_command[:, 0] = collective
+            self.rate_command[:, 1:] = action[:, 1:4] * _MAX_RATES
+        else:
+            sim.ctrl[:, self.index.rotors] = collective[:, None]
+
+    def drive(self, sim: common.SimArrays) -> None:
+        """Sets every world's deck servo references, wind and rate-loop thrusts for one step."""
+        index, time = self.index, sim.time()
+        position, velocity = deck_reference(self.deck, self.deck_axes, time)
+        sim.ctrl[:, index.position_servos] = position
+        sim.ctrl[:, index.velocity_servos] = velocity
+        if self.config.free_flight:
+            sim.wind[:] = wind_velocity(self.mean_wind, self.gusts, time)
+            gyro = sim.sensordata[:, index.layout.slices["gyro"]]
+            command = self.rate_command
+            thrust = rotor_thrusts(command[:, 0], command[:, 1:], gyro, index.inertia)
+            sim.ctrl[:, index.rotors] = thrust
+
+    def watch(self, sim: common.SimArrays, before: np.ndarray, time_before: np.ndarray) -> None:
+        """Keeps, for worlds touching anything for the first time, the state before the step."""
+        first = touched(self.index.layout.split(sim.sensordata)) & np.isnan(self.touchdown_time)
+        self.touchdown[first] = before[first]
+        self.touchdown_time[first] = time_before[first]
+
+    def judge(self, sim: common.SimArrays) -> None:
+        """Classifies the running worlds after a control step: landed, crashed, out of bounds."""
+        sensors = self.index.layout.split(sim.sensordata)
+        time = sim.time()
+        newly_below = np.isnan(self.below_since) & (relative_height(sensors) <= _BELOW_HEIGHT)
+        self.below_since[newly_below] = time[newly_below]
+        running = was_running = self.running()
+        self.touchdown_vz[:] = np.nan
+        contact = running & ~np.isnan(self.touchdown_time)
+        if contact.any():
+            metrics = touchdown_metrics(self.index.layout.split(self.touchdown[contact]))
+            ids = np.flatnonzero(contact)
+            landed = metrics["success"]
+            self.reason[ids] = np.where(
+                landed, common.REASON_INDEX["landed"], common.REASON_INDEX["crashed"]
+            )
+            for name in ("touchdown_vz_rel_mps", "touchdown_vxy_rel_mps", "landing_error_m"):
+                self.values[name][ids] = metrics[name]
+            self.values["tilt_deg"][ids] = metrics["tilt_deg"]
+            self.touchdown_vz[ids] = metrics["touchdown_vz_rel_mps"]
+            touchdown = self.touchdown_time[ids]
+            below = np.fmin(self.below_since[ids], touchdown)
+            self.values["time_to_land_s"][ids] = np.where(landed, touchdown, np.nan)
+            self.values["time_to_land_below_5m_s"][ids] = np.where(
+                landed, touchdown - below, np.nan
+            )
+        undecided = running & ~contact
+        self.reason[undecided & ditched(sensors)] = common.REASON_INDEX["crashed"]
+        undecided &= self.running()
+        self.reason[undecided & out_of_bounds(sensors)] = common.REASON_INDEX["out_of_bounds"]
+        self.just_ended = was_running & ~self.running()
+
+    def observe(self, sim: common.SimArrays) -> dict[str, np.ndarray]:
+        """Returns the task's observation arrays for every world."""
+        sensors = self.index.layout.split(sim.sensordata)
+        thrust = sim.act[:, self.index.rotor_act]
+        return (observe_full if self.config.free_flight else observe_vertical)(sensors, thrust)
+
+    def reward(self, sim: common.SimArrays) -> np.ndarray:
+        """Returns every world's reward (N,) for the step just judged.
+
+        The terminal bonus or penalty is paid only in the step that ended the episode.
+        """
+        sensors = self.index.layout.split(sim.sensordata)
+        reason = np.where(self.just_ended, self.reason, common.REASON_INDEX["running"])
+        return reward(self.config.reward, sensors, reason, self.touchdown_vz)
+
+
+class Physics(engine.Physics):
+    """Ship-landing physics: one world of ShipLandingWorlds, driven every physics step."""
+
+    worlds: ShipLandingWorlds | None = None
+    _sim: common.SimArrays | None = None
+
+    def sim(self) -> common.SimArrays:
+        """Returns this physics as a single world of arrays (views, built once)."""
+        if self._sim is None:
+            self._sim = common.SimArrays.of_physics(self)
+        return self._sim
+
+    def sensors(self) -> dict[str, np.ndarray]:
+        """Returns every sensor as a (1, dim) array (a fresh copy)."""
+        return self.worlds.index.layout.split(self.data.sensordata[None].copy())
+
+    def vehicle_position(self) -> np.ndarray:
+        """Returns the vehicle's centre of mass position (3,) in m, world frame."""
+        return self.named.data.sensordata["position"].copy()
+
+    def deck_height(self) -> float:
+        """Returns the deck centre's height above sea level in m."""
+        return float(self.named.data.sensordata["deck_position"][2])
+
+    def hover_thrust(self) -> float:
+        """Returns the per-rotor thrust in N that balances the vehicle's weight."""
+        return _Indices(self.model).hover
+
+    def step(self, nstep: int = 1) -> None:
+        """Advances nstep physics steps, refreshing deck, wind and rotors and watching contact.
+
+        Each step follows dm_control's legacy stepping (mj_step2 then mj_step1), so sensors stay
+        in sync with the state. Touch sensors computed in a step's mj_step2 see the contacts of
+        the state before it, so the snapshot taken before that step is the touchdown state.
+        """
+        sim = self.sim()
+        with self.check_invalid_state():
+            for _ in range(nstep):
+                self.worlds.drive(sim)
+                before, time_before = sim.sensordata.copy(), sim.time()
+                mujoco.mj_step2(self.model.ptr, self.data.ptr)
+                mujoco.mj_step1(self.model.ptr, self.data.ptr)
+                self.worlds.watch(sim, before, time_before)
+
+
+class ShipLanding(common.WorldsTask):
+    """Land on the deck: gently, level and on the helideck, before the time limit."""
+
+    metric_names = ShipLandingWorlds.metric_names
+    context_names = ShipLandingWorlds.context_names
     trajectory_key = "relative_height"
 
     def __init__(self, config: Config, random: Any = None) -> None:
         super().__init__(random=random)
-        self._config = config
-        self._below_since: float | None = None
-        self._last_reason = np.array([common.REASON_INDEX["running"]])
-        self._touchdown_vz = np.array([np.nan])
-        self._sensors: dict[str, np.ndarray] | None = None
+        self.config = config
+
+    def make_worlds(self, model: Any, num_worlds: int) -> ShipLandingWorlds:
+        """Returns the task's logic for N worlds of `model` (the batched env's entry point)."""
+        return ShipLandingWorlds(self.config, model, num_worlds)
+
+    def draw_episode(self, random: Any) -> EpisodeDraw:
+        """Returns one episode's draw from `random` (the batched env's entry point)."""
+        return draw_episode(random, self.config)
+
+    def _attach(self, physics: Physics) -> ShipLandingWorlds:
+        # Built on first use: dm_control asks for an observation (for its spec) before any reset.
+        if self.worlds is None:
+            self.worlds = physics.worlds = self.make_worlds(physics.model, 1)
+        return self.worlds
 
     def initialize_episode(self, physics: Physics) -> None:
-        self.reset_outcome()
-        draw = draw_episode(self.random, self._config)
-        physics.begin_episode(draw, self._config.free_flight)
-        self._metrics["sea_state"] = float(draw.sea_state)
-        self._metrics["hs_m"] = draw.hs
-        self._metrics["tp_s"] = draw.tp
-        self._metrics["wind_mps"] = float(np.linalg.norm(draw.mean_wind))
-        self._below_since = None
-        self._last_reason = np.array([common.REASON_INDEX["running"]])
-        self._touchdown_vz = np.array([np.nan])
-        self._sensors = None
+        worlds = self._attach(physics)
+        worlds.begin(physics.sim(), np.array([0]), [self.draw_episode(self.random)])
 
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
-        if self._config.free_flight:
+        if self.config.free_flight:
             names = "collective\troll_rate\tpitch_rate\tyaw_rate"
             return specs.BoundedArray((4,), np.float64, -1.0, 1.0, name=names)
         return specs.BoundedArray((1,), np.float64, -1.0, 1.0, name="collective")
 
     def before_step(self, action: np.ndarray, physics: Physics) -> None:
-        action = np.clip(np.asarray(action, float).reshape(-1), -1.0, 1.0)
-        collective = _MAX_ROTOR_THRUST * (action[0] + 1.0) / 2.0
-        if self._config.free_flight:
-            physics.set_rate_command(np.concatenate([[collective], action[1:4] * _MAX_RATES]))
-        else:
-            physics.set_rotor_thrust_command(collective)
-
-    def _step_sensors(self, physics: Physics) -> dict[str, np.ndarray]:
-        # after_step reads the sensors once; the reward and observation of that step reuse them.
-        return self._sensors if self._sensors is not None else physics.sensors()
+        self.worlds.apply_action(physics.sim(), np.asarray(action)[None])
 
     def after_step(self, physics: Physics) -> None:
-        sensors = self._sensors = physics.sensors()
-        if self._below_since is None and relative_height(sensors)[0] <= _BELOW_HEIGHT:
-            self._below_since = physics.time()
-        if self._reason != "running":
-            return
-        contact = physics.touchdown()
-        if contact is not None:
-            at_contact, time = contact
-            metrics = touchdown_metrics(at_contact)
-            self._reason = "landed" if metrics["success"][0] else "crashed"
-            self._touchdown_vz = metrics["touchdown_vz_rel_mps"]
-            for name in ("touchdown_vz_rel_mps", "touchdown_vxy_rel_mps", "landing_error_m"):
-                self._metrics[name] = float(metrics[name][0])
-            self._metrics["tilt_deg"] = float(metrics["tilt_deg"][0])
-            self._metrics["time_to_land_s"] = time
-            below = self._below_since if self._below_since is not None else time
-            self._metrics["time_to_land_below_5m_s"] = time - min(below, time)
-        elif ditched(sensors)[0]:
-            self._reason = "crashed"
-        elif out_of_bounds(sensors)[0]:
-            self._reason = "out_of_bounds"
-        self._last_reason = np.array([common.REASON_INDEX[self._reason]])
-
-    def outcome(self, physics: Physics) -> dict[str, Any]:
-        result = super().outcome(physics)
-        if result["reason"] != "landed":
-            result["time_to_land_s"] = result["time_to_land_below_5m_s"] = None
-        return result
+        self.worlds.judge(physics.sim())
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        sensors = self._step_sensors(physics)
-        observe = observe_full if self._config.free_flight else observe_vertical
-        return common.fresh_observation(observe(sensors, physics.rotor_thrust()))
+        return common.fresh_observation(self._attach(physics).observe(physics.sim()))
 
     def get_reward(self, physics: Physics) -> float:
-        kind = self._config.reward
-        sensors = self._step_sensors(physics)
-        return float(reward(kind, sensors, self._last_reason, self._touchdown_vz)[0])
+        return float(self.worlds.reward(physics.sim())[0])
 
 
 @functools.cache

@@ -105,8 +105,9 @@ def test_deck_tracks_its_reference_within_2cm_at_sea_state_6(seed):
     errors = []
     for _ in range(1500):  # 30 s, hovering out of the way
         env.step(np.array([-0.5]))
+        worlds = physics.worlds
         reference, _ = ship_landing.deck_reference(
-            physics._deck, physics._deck_axes, np.array([physics.time()])
+            worlds.deck, worlds.deck_axes, np.array([physics.time()])
         )
         errors.append(abs(float(physics.named.data.qpos["deck_heave"][0]) - reference[0, 0]))
     assert env.task.outcome(physics)["reason"] == "running"
@@ -312,7 +313,7 @@ def _drift(env, steps=100):
 
 def test_steady_wind_pushes_a_hovering_vehicle_downwind():
     env = _calm_full(wind=5.0)
-    wind = env.physics._mean_wind
+    wind = env.physics.worlds.mean_wind[0]
     drift = _drift(env)
     downwind = float(np.dot(drift[:2], wind[:2] / np.linalg.norm(wind[:2])))
     assert downwind > 0.3
