@@ -69,16 +69,31 @@ def make_torchrl(
     task_kwargs: Mapping[str, Any] | None = None,
     environment_kwargs: Mapping[str, Any] | None = None,
     device: str | torch.device = "cpu",
+    backend: str | None = None,
 ) -> Any:
-    """Returns a TorchRL env of a task; with num_envs > 1, a SerialEnv of them.
+    """Returns a TorchRL env of a task.
 
-    World i of a SerialEnv is seeded with `seed + i`.
+    num_envs = 1: the dm_control env behind DMControlWrapper (MjlandTorchEnv). num_envs > 1:
+    by default the batched env (mjland.batch.BatchedEnv, N worlds in one mujoco.batch);
+    backend="dm_control" gives a SerialEnv of dm_control envs instead, the reference path.
+    World i is seeded with `seed + i` either way, and both give the same episodes.
     """
     from mjland import tasks
 
     tasks.check(domain, task)
     if num_envs < 1:
         raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+    if backend not in (None, "batch", "dm_control"):
+        raise ValueError(f"unknown backend {backend!r}; known: batch, dm_control")
+    batched = hasattr(tasks.load(domain, task).task, "make_worlds")
+    if backend == "batch" and not batched:
+        raise ValueError(f"{domain}/{task} has no batched implementation yet; use dm_control")
+    if backend == "batch" or (backend is None and num_envs > 1 and batched):
+        from mjland.batch import BatchedEnv
+
+        return BatchedEnv(
+            domain, task, num_envs, seed, task_kwargs, environment_kwargs, device=device
+        )
 
     def make(world_seed: int) -> MjlandTorchEnv:
         kwargs = {**(task_kwargs or {}), "random": world_seed}

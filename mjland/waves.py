@@ -138,15 +138,19 @@ def jonswap_spectrum(
     return np.where(positive, normalisation * pierson_moskowitz * peak_enhancement, 0.0)
 
 
-def _cosine_ramp(t: np.ndarray, ramp_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Returns the start-up weight r(t) and dr/dt: 0 before t = 0, 1 after ramp_s."""
-    if ramp_s == 0.0:
-        return np.ones_like(t), np.zeros_like(t)
-    fraction = np.clip(t / ramp_s, 0.0, 1.0)
-    weight = 0.5 * (1.0 - np.cos(math.pi * fraction))
-    inside = (t > 0.0) & (t < ramp_s)
+def _cosine_ramp(t: np.ndarray, ramp_s: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Returns the start-up weight r(t) and dr/dt: 0 before t = 0, 1 after ramp_s.
+
+    ``ramp_s`` may be one duration or one per element of ``t``; a duration of 0 means no ramp.
+    """
+    ramp_s = np.broadcast_to(np.asarray(ramp_s, dtype=float), np.shape(t))
+    ramped = ramp_s > 0.0
+    duration = np.where(ramped, ramp_s, 1.0)
+    fraction = np.clip(t / duration, 0.0, 1.0)
+    weight = np.where(ramped, 0.5 * (1.0 - np.cos(math.pi * fraction)), 1.0)
+    inside = ramped & (t > 0.0) & (t < ramp_s)
     # Evaluated only strictly inside so that the derivative is exactly 0 at both ends.
-    rate = np.where(inside, 0.5 * math.pi / ramp_s * np.sin(math.pi * fraction), 0.0)
+    rate = np.where(inside, 0.5 * math.pi / duration * np.sin(math.pi * fraction), 0.0)
     return weight, rate
 
 
@@ -237,6 +241,58 @@ class WaveProfile:
             phases=np.stack([p.phases for p in profiles]),
             ramp_s=profiles[0].ramp_s,
         )
+
+
+class RunningWaves:
+    """Sums of cosines for N worlds whose clocks advance by a fixed step, by phasor rotation.
+
+    Holds per world the phasors ``exp(i (w_k t + phi_k))``; when a world's time has advanced
+    by exactly one step since the last call, its phasors are multiplied by ``exp(i w_k dt)``
+    instead of re-evaluating cosines (a complex multiply per component instead of a cos and a
+    sin). Any other time (a reset, a skipped step) recomputes that world's phasors from
+    scratch. The rotation's rounding drift is about 1e-16 per step, 1e-12 over a 60 s episode.
+
+    Arrays have shape (N, A, K): N worlds, A series each (e.g. heave, pitch, roll), K
+    components. Worlds are (re)filled with `set`; `position_and_velocity(time)` takes (N,).
+    """
+
+    def __init__(self, num_worlds: int, num_series: int, num_components: int, dt: float) -> None:
+        shape = (num_worlds, num_series, num_components)
+        self.amplitudes, self.omegas, self.phases = (
+            np.zeros(shape),
+            np.zeros(shape),
+            np.zeros(shape),
+        )
+        self.ramp_s = np.zeros(num_worlds)
+        self._dt = float(dt)
+        self._rotation = np.ones(shape, dtype=complex)
+        self._phasor = np.ones(shape, dtype=complex)
+        self._time = np.full(num_worlds, np.nan)
+
+    def set(self, world: int, profile: WaveProfile) -> None:
+        """Sets world's A series from a profile of shape (A, K) (e.g. WaveProfile.stack)."""
+        self.amplitudes[world] = profile.amplitudes
+        self.omegas[world] = profile.omegas
+        self.phases[world] = profile.phases
+        self.ramp_s[world] = profile.ramp_s
+        self._rotation[world] = np.exp(1j * self.omegas[world] * self._dt)
+        self._time[world] = np.nan
+
+    def position_and_velocity(self, time: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Returns (position, velocity) (N, A) at each world's time (N,), ramp included."""
+        time = np.asarray(time, dtype=float)
+        advanced = time == self._time + self._dt
+        fresh = ~advanced & (time != self._time)
+        if advanced.any():
+            self._phasor[advanced] *= self._rotation[advanced]
+        if fresh.any():
+            angle = self.omegas[fresh] * time[fresh, None, None] + self.phases[fresh]
+            self._phasor[fresh] = np.exp(1j * angle)
+        self._time = time.copy()
+        wave = np.sum(self.amplitudes * self._phasor.real, axis=-1)
+        wave_rate = -np.sum(self.amplitudes * self.omegas * self._phasor.imag, axis=-1)
+        weight, rate = _cosine_ramp(time, self.ramp_s)
+        return weight[:, None] * wave, rate[:, None] * wave + weight[:, None] * wave_rate
 
 
 def synthesize(

@@ -28,7 +28,7 @@ VERTICAL_RATIO = 0.5  # (-) sigma_w / sigma_u near the surface
 MIN_CARRY_SPEED = 1.0  # (m/s) floor on V so calm air still has a finite gust bandwidth
 MIN_SIGMA = 0.2  # (m/s) residual turbulence in calm air
 _BAND = (0.05, 50.0)  # (-) frequencies span these multiples of the corner V / L
-_COMPONENTS = 48  # (-) cosines per axis
+COMPONENTS = 48  # (-) cosines per axis
 
 
 def dryden_spectrum(
@@ -46,9 +46,9 @@ def gust_axis(random: Any, sigma: float, length_scale: float, speed: float) -> W
     Always draws the same number of random numbers, so later draws do not depend on sigma.
     """
     corner = speed / length_scale
-    edges = corner * np.geomspace(_BAND[0], _BAND[1], _COMPONENTS + 1)
-    omegas = edges[:-1] + random.uniform(0.0, 1.0, _COMPONENTS) * np.diff(edges)
-    phases = random.uniform(0.0, 2.0 * math.pi, _COMPONENTS)
+    edges = corner * np.geomspace(_BAND[0], _BAND[1], COMPONENTS + 1)
+    omegas = edges[:-1] + random.uniform(0.0, 1.0, COMPONENTS) * np.diff(edges)
+    phases = random.uniform(0.0, 2.0 * math.pi, COMPONENTS)
     amplitudes = np.sqrt(2.0 * dryden_spectrum(omegas, 1.0, length_scale, speed) * np.diff(edges))
     # Rescale so the variance sum(a^2) / 2 is sigma^2 exactly (the band misses a little).
     amplitudes *= sigma / math.sqrt(np.sum(amplitudes**2) / 2.0)

@@ -140,6 +140,11 @@ class OutcomeTask(base.Task):
         self._reason = "running"
         self._metrics: dict[str, float | None] = {}
 
+    @property
+    def time_limit(self) -> float:
+        """Returns the episode time limit in s (set by the Environment that runs the task)."""
+        return self._time_limit
+
     def reset_outcome(self) -> None:
         """Forgets the previous episode's outcome; call at the start of initialize_episode."""
         self._reason = "running"

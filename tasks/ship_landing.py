@@ -224,11 +224,6 @@ def draw_episode(random: Any, config: Config) -> EpisodeDraw:
     )
 
 
-def wind_velocity(mean: np.ndarray, gusts: waves.WaveProfile, time: np.ndarray) -> np.ndarray:
-    """Returns the wind velocity (N, 3) in m/s at times (N,): mean (N, 3) plus gusts (N, 3, K)."""
-    return mean + gusts.position(np.asarray(time, float)[:, None])
-
-
 def rotor_thrusts(
     collective: np.ndarray, rates: np.ndarray, gyro: np.ndarray, inertia: np.ndarray
 ) -> np.ndarray:
@@ -263,14 +258,6 @@ def euler_angles(quat: np.ndarray) -> np.ndarray:
     pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
     yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     return np.stack([roll, pitch, yaw], axis=1)
-
-
-def deck_reference(
-    deck: waves.WaveProfile, axes: np.ndarray, time: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Returns the deck joints' reference positions and velocities (N, 3) at times (N,)."""
-    position, velocity = deck.position_and_velocity(np.asarray(time, float)[:, None])
-    return position * axes, velocity * axes
 
 
 def _z_axis(quat: np.ndarray) -> np.ndarray:
@@ -464,9 +451,15 @@ class ShipLandingWorlds(common.Worlds):
         super().__init__(num_worlds)
         self.config = config
         self.index = _Indices(model)
-        self._draws: list[EpisodeDraw | None] = [None] * num_worlds
-        self.deck: waves.WaveProfile | None = None
-        self.gusts: waves.WaveProfile | None = None
+        self.draws: list[EpisodeDraw | None] = [None] * num_worlds
+        # Deck references and gusts are evaluated by phasor rotation, one step at a time, and
+        # only for the deck axes the task moves.
+        self.deck_series = np.flatnonzero(config.deck_axes)
+        timestep = model.opt.timestep
+        self.deck_waves = waves.RunningWaves(
+            num_worlds, len(self.deck_series), _WAVE_COMPONENTS, timestep
+        )
+        self.gust_waves = waves.RunningWaves(num_worlds, 3, wind.COMPONENTS, timestep)
         self.deck_axes = np.zeros((num_worlds, 3))
         self.mean_wind = np.zeros((num_worlds, 3))
         self.rate_command = np.zeros((num_worlds, 4))  # collective N, body rates rad/s
@@ -481,7 +474,18 @@ class ShipLandingWorlds(common.Worlds):
         index = self.index
         self.clear(ids)
         for world, draw in zip(ids, draws, strict=True):
-            self._draws[world] = draw
+            self.draws[world] = draw
+            active = self.deck_series
+            self.deck_waves.set(
+                world,
+                waves.WaveProfile(
+                    draw.deck.amplitudes[active],
+                    draw.deck.omegas[active],
+                    draw.deck.phases[active],
+                    draw.deck.ramp_s,
+                ),
+            )
+            self.gust_waves.set(world, draw.gusts)
             sim.qpos[world, index.deck_qpos] = 0.0
             height = _MEAN_DECK_HEIGHT + draw.start_clearance + _GEAR_DEPTH
             start = index.vehicle_qpos
@@ -503,11 +507,9 @@ class ShipLandingWorlds(common.Worlds):
         self.touchdown[ids] = np.nan
         self.touchdown_time[ids] = self.below_since[ids] = self.touchdown_vz[ids] = np.nan
         self.just_ended[ids] = False
-        started = [draw for draw in self._draws if draw is not None]
-        if len(started) == self.num_worlds:
-            self.deck = waves.WaveProfile.stack([draw.deck for draw in started])
-            self.gusts = waves.WaveProfile.stack([draw.gusts for draw in started])
+        if all(draw is not None for draw in self.draws):
             self.drive(sim)
+            self.blow(sim)
 
     def apply_action(self, sim: common.SimArrays, action: np.ndarray) -> None:
         """Turns actions (N, 1) or (N, 4) in [-1, 1] into rotor or rate-loop commands."""
@@ -520,17 +522,28 @@ class ShipLandingWorlds(common.Worlds):
             sim.ctrl[:, self.index.rotors] = collective[:, None]
 
     def drive(self, sim: common.SimArrays) -> None:
-        """Sets every world's deck servo references, wind and rate-loop thrusts for one step."""
-        index, time = self.index, sim.time()
-        position, velocity = deck_reference(self.deck, self.deck_axes, time)
-        sim.ctrl[:, index.position_servos] = position
-        sim.ctrl[:, index.velocity_servos] = velocity
+        """Sets every world's deck servo references and rate-loop thrusts for one step."""
+        index, active = self.index, self.deck_series
+        position, velocity = self.deck_waves.position_and_velocity(sim.time())
+        axes = self.deck_axes[:, active]
+        sim.ctrl[:, index.position_servos[active]] = position * axes
+        sim.ctrl[:, index.velocity_servos[active]] = velocity * axes
         if self.config.free_flight:
-            sim.wind[:] = wind_velocity(self.mean_wind, self.gusts, time)
             gyro = sim.sensordata[:, index.layout.slices["gyro"]]
             command = self.rate_command
             thrust = rotor_thrusts(command[:, 0], command[:, 1:], gyro, index.inertia)
             sim.ctrl[:, index.rotors] = thrust
+
+    def blow(self, sim: common.SimArrays) -> None:
+        """Sets every world's wind for its current time.
+
+        MuJoCo applies wind through the fluid forces of the velocity stage, so the wind must be
+        set before the stage that computes a step's forces: before mj_step1 (dm_control's
+        legacy stepping) or before the batch's step.
+        """
+        if self.config.free_flight:
+            gusts, _ = self.gust_waves.position_and_velocity(sim.time())
+            sim.wind[:] = self.mean_wind + gusts
 
     def watch(self, sim: common.SimArrays, before: np.ndarray, time_before: np.ndarray) -> None:
         """Keeps, for worlds touching anything for the first time, the state before the step."""
@@ -627,6 +640,7 @@ class Physics(engine.Physics):
                 self.worlds.drive(sim)
                 before, time_before = sim.sensordata.copy(), sim.time()
                 mujoco.mj_step2(self.model.ptr, self.data.ptr)
+                self.worlds.blow(sim)  # the next step's fluid forces come from this mj_step1
                 mujoco.mj_step1(self.model.ptr, self.data.ptr)
                 self.worlds.watch(sim, before, time_before)
 

@@ -105,11 +105,8 @@ def test_deck_tracks_its_reference_within_2cm_at_sea_state_6(seed):
     errors = []
     for _ in range(1500):  # 30 s, hovering out of the way
         env.step(np.array([-0.5]))
-        worlds = physics.worlds
-        reference, _ = ship_landing.deck_reference(
-            worlds.deck, worlds.deck_axes, np.array([physics.time()])
-        )
-        errors.append(abs(float(physics.named.data.qpos["deck_heave"][0]) - reference[0, 0]))
+        reference = physics.worlds.draws[0].deck.position(physics.time())[0]  # heave
+        errors.append(abs(float(physics.named.data.qpos["deck_heave"][0]) - reference))
     assert env.task.outcome(physics)["reason"] == "running"
     assert max(errors) < 0.02
 

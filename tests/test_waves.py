@@ -262,3 +262,31 @@ def test_deck_motion_on_a_glassy_sea_is_still():
     motion = waves.deck_motion(np.random.RandomState(0), 0, 0.0, 7.5)
     for profile in motion.values():
         assert np.all(profile.amplitudes == 0.0)
+
+
+def test_running_waves_match_the_closed_form_over_a_long_episode():
+    random = np.random.RandomState(3)
+    profiles = [waves.synthesize(random, 3.0, 9.7) for _ in range(2)]
+    dt = 0.01
+    running = waves.RunningWaves(num_worlds=2, num_series=1, num_components=128, dt=dt)
+    for world, profile in enumerate(profiles):
+        running.set(world, waves.WaveProfile.stack([profile]))
+    time = np.zeros(2)
+    worst = 0.0
+    for _ in range(6000):  # 60 s of 0.01 s steps, as the physics advances them
+        position, velocity = running.position_and_velocity(time)
+        for world, profile in enumerate(profiles):
+            exact_position, exact_velocity = profile.position_and_velocity(time[world])
+            worst = max(worst, abs(position[world, 0] - exact_position))
+            worst = max(worst, abs(velocity[world, 0] - exact_velocity))
+        time = time + dt
+    assert worst < 1e-9
+
+
+def test_running_waves_recompute_a_world_whose_clock_jumped():
+    profile = waves.synthesize(np.random.RandomState(4), 2.0, 8.8)
+    running = waves.RunningWaves(num_worlds=1, num_series=1, num_components=128, dt=0.01)
+    running.set(0, waves.WaveProfile.stack([profile]))
+    running.position_and_velocity(np.array([0.0]))
+    position, _ = running.position_and_velocity(np.array([42.0]))  # a reset or a skip
+    assert position[0, 0] == pytest.approx(float(profile.position(42.0)), abs=1e-12)
