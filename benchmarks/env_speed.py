@@ -1,9 +1,15 @@
-"""Env steps per second of each API over the same task, against a raw mj_step loop.
+"""Env steps per second of each API over the same task, against raw MuJoCo loops.
 
-For each ship_landing task: a raw `mujoco.mj_step` loop on the task's compiled model with the
-same physics substeps per control step, the dm_control env (dm_env API), the Gymnasium env
-and the TorchRL env (DMControlWrapper). Printed as steps/s and as ratios to the raw loop, all
-measured in this one run (these machines are noisy; compare ratios, not absolute numbers).
+Part 1, per task: a raw `mujoco.mj_step` loop on the task's compiled model with the same
+physics substeps per control step, the dm_control env (dm_env API), the Gymnasium env and the
+TorchRL env (DMControlWrapper), as steps/s and ratios to the raw loop.
+
+Part 2, per task with a batched implementation: the raw loop's physics steps/s, mujoco.batch
+stepping 256 worlds without TorchRL, mjland.batch.BatchedEnv at N = 1, 16, 64, 256 (frames/s
+and physics steps/s) and DMControlWrapper's frames/s, with the ratios the batched env is
+judged by: physics steps/s over the raw loop's, frames/s over DMControlWrapper's.
+
+Everything is measured in this one run (these machines are noisy: compare ratios).
 
     python benchmarks/env_speed.py [--seconds 2]
 """
@@ -85,6 +91,66 @@ def torchrl_loop(domain: str, task: str, seconds: float) -> float:
     return _rate(step, seconds)
 
 
+def batch_raw_loop(domain: str, task: str, num_worlds: int, seconds: float) -> float:
+    """Returns physics steps/s of mujoco.batch stepping the task's model, no task logic."""
+    import mujoco.batch
+
+    env = mjland.load(domain, task, {"random": 0})
+    env.reset()
+    model = mujoco.MjModel.__copy__(env.physics.model.ptr)
+    batch = mujoco.batch.Batch(model, nsim=num_worlds, persistent=True)
+    batch.bind("qpos")[:] = env.physics.data.qpos
+    batch.bind("ctrl")[:] = env.physics.data.ctrl
+    substeps = round(env.control_timestep() / model.opt.timestep)
+    return num_worlds * substeps * _rate(lambda: batch.step(nstep=substeps), seconds)
+
+
+def batched_env_loop(domain: str, task: str, num_worlds: int, seconds: float) -> float:
+    """Returns frames/s (control steps of all worlds) of the batched TorchRL env."""
+    from mjland.batch import BatchedEnv
+
+    env = BatchedEnv(domain, task, num_worlds, seed=0)
+    state = {"tensordict": env.reset()}
+    action = env.action_spec.rand()
+
+    def step() -> None:
+        state["tensordict"]["action"] = action
+        _, state["tensordict"] = env.step_and_maybe_reset(state["tensordict"])
+
+    return num_worlds * _rate(step, seconds / 2)
+
+
+def batched_part(seconds: float) -> None:
+    from mjland import tasks
+
+    print()
+    print(f"{'task':24} {'loop':22} {'frames/s':>10} {'physics/s':>10} {'x raw':>7} {'x dmc':>7}")
+    for domain, task in TASKS:
+        if not hasattr(tasks.load(domain, task).task, "make_worlds"):
+            continue
+        env = mjland.load(domain, task)
+        substeps = round(env.control_timestep() / env.physics.model.opt.timestep)
+        raw = raw_loop(domain, task, seconds) * substeps  # physics steps/s
+        wrapper = torchrl_loop(domain, task, seconds)  # frames/s
+        rows = [
+            ("raw mj_step", raw / substeps),
+            ("DMControlWrapper", wrapper),
+            ("mujoco.batch N=256", batch_raw_loop(domain, task, 256, seconds) / substeps),
+        ]
+        rows += [
+            (f"BatchedEnv N={n}", batched_env_loop(domain, task, n, seconds))
+            for n in (1, 16, 64, 256)
+        ]
+        for i, (name, frames) in enumerate(rows):
+            label = f"{domain}/{task}" if i == 0 else ""
+            physics = frames * substeps
+            print(
+                f"{label:24} {name:22} {frames:10.0f} {physics:10.0f} "
+                f"{physics / raw:7.3f} {frames / wrapper:7.2f}"
+            )
+    print("targets at N=256: physics/s >= 0.5 x raw and frames/s >= 25 x DMControlWrapper")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=2.0, help="time per measurement")
@@ -98,6 +164,7 @@ def main() -> None:
             rate = loop(domain, task, args.seconds)
             print(f"{'':24} {name:10} {rate:10.0f} {rate / raw:7.3f}")
     print("steps are control steps (2 physics steps of 0.01 s each)")
+    batched_part(args.seconds)
 
 
 if __name__ == "__main__":
