@@ -48,6 +48,103 @@ def _observation_spec(spec: Any, num_envs: int, device: Any) -> Any:
     return Unbounded(shape=shape, dtype=dtype, device=device)
 
 
+class WorldBatch:
+    """N worlds of a task in one mujoco.batch, stepped through the task's Worlds logic (numpy).
+
+    The engine behind BatchedEnv (TorchRL) and mjland.gym_env.MjlandVectorEnv (Gymnasium).
+    World i draws its episodes from `RandomState(seed + i)` across resets.
+    """
+
+    def __init__(
+        self,
+        domain: str,
+        task: str,
+        num_worlds: int,
+        seed: int = 0,
+        task_kwargs: Mapping[str, Any] | None = None,
+        environment_kwargs: Mapping[str, Any] | None = None,
+        threads: int = 0,
+    ) -> None:
+        from mjland import tasks
+
+        if num_worlds < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_worlds}")
+        kwargs = {**(task_kwargs or {}), "random": seed}
+        # A dm_control env of the task supplies the compiled model, the specs and the limits.
+        reference = tasks.load(domain, task, kwargs, environment_kwargs)
+        self.task = reference.task
+        if not hasattr(self.task, "make_worlds"):
+            raise ValueError(f"{domain}/{task} has no batched implementation; use dm_control")
+        self.num_worlds = num_worlds
+        self.control_timestep = float(reference.control_timestep())
+        self.observation_spec = reference.observation_spec()
+        self.action_spec = reference.action_spec()
+        model = mujoco.MjModel.__copy__(reference.physics.model.ptr)
+        reference.physics.free()
+        self.substeps = round(self.control_timestep / model.opt.timestep)
+        self.max_steps = int(np.ceil(self.task.time_limit / self.control_timestep - 1e-9))
+        self.batch = mujoco.batch.Batch(model, nsim=num_worlds, nthread=threads, persistent=True)
+        self._disable_flags = self.batch.expand("opt.disableflags")
+        time = self.batch.bind("time")
+        self.sim = common.SimArrays(
+            self.batch.bind("qpos"),
+            self.batch.bind("qvel"),
+            self.batch.bind("act"),
+            self.batch.bind("ctrl"),
+            self.batch.bind("sensordata"),
+            lambda: time,
+            self.batch.expand("opt.wind"),
+        )
+        self.worlds = self.task.make_worlds(model, num_worlds)
+        self.outcome_names = (*self.worlds.metric_names, *self.worlds.context_names)
+        self.steps = np.zeros(num_worlds, dtype=np.int64)
+        self.seed(seed)
+
+    def seed(self, seed: int) -> None:
+        """Reseeds world i with RandomState(seed + i); takes effect at its next reset."""
+        self._randoms = [np.random.RandomState(seed + i) for i in range(self.num_worlds)]
+
+    def reset(self, ids: np.ndarray) -> None:
+        """Starts new episodes in worlds `ids`, as dm_control's reset does for one."""
+        batch = self.batch
+        batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        draws = [self.task.draw_episode(self._randoms[i]) for i in ids]
+        self.worlds.begin(self.sim, ids, draws)
+        # dm_control computes the first observation with actuation disabled: do the same.
+        self._disable_flags[ids] = self._disable_flags[ids].astype(int) | _ACTUATION
+        batch.forward(ids)
+        self._disable_flags[ids] = self._disable_flags[ids].astype(int) & ~_ACTUATION
+        self.steps[ids] = 0
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Advances every world one control step; returns (reward, terminated, truncated) (N,)."""
+        batch, sim, worlds = self.batch, self.sim, self.worlds
+        worlds.apply_action(sim, actions)
+        for _ in range(self.substeps):
+            worlds.drive(sim)
+            worlds.blow(sim)
+            before, time_before = sim.sensordata.copy(), sim.time().copy()
+            batch.step(nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
+            worlds.watch(sim, before, time_before)
+        worlds.judge(sim)
+        self.steps += 1
+        terminated = ~worlds.running()
+        truncated = (self.steps >= self.max_steps) & ~terminated
+        return worlds.reward(sim), terminated, truncated
+
+    def observation(self) -> dict[str, np.ndarray]:
+        """Returns every world's observation (fresh arrays: the batch's buffers get reused)."""
+        return {name: np.array(value) for name, value in self.worlds.observe(self.sim).items()}
+
+    def outcome(self, truncated: np.ndarray) -> dict[str, np.ndarray]:
+        """Returns success, reason (indices into REASONS, "timeout" where truncated), metrics."""
+        reason = self.worlds.reason.copy()
+        reason[truncated] = common.REASON_INDEX["timeout"]
+        success = np.isin(reason, [common.REASON_INDEX[r] for r in common.SUCCESS_REASONS])
+        values = {name: self.worlds.values[name].copy() for name in self.outcome_names}
+        return {"success": success, "reason": reason, **values}
+
+
 class BatchedEnv(EnvBase):
     """A TorchRL env with batch size [num_envs] over one mujoco.batch.Batch of a task.
 
@@ -68,59 +165,28 @@ class BatchedEnv(EnvBase):
         device: str | torch.device = "cpu",
         threads: int = 0,
     ) -> None:
-        from mjland import tasks
-
-        if num_envs < 1:
-            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         device = torch.device(device)
         if device.type == "cuda" and not torch.cuda.is_available():
             raise ValueError("device='cuda' requested but torch sees no CUDA device")
+        core = WorldBatch(domain, task, num_envs, seed, task_kwargs, environment_kwargs, threads)
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
-        kwargs = {**(task_kwargs or {}), "random": seed}
-        # A dm_control env of the task supplies the compiled model, the specs and the limits.
-        reference = tasks.load(domain, task, kwargs, environment_kwargs)
-        self._task = reference.task
-        self.control_timestep = float(reference.control_timestep())
-        model = mujoco.MjModel.__copy__(reference.physics.model.ptr)
-        self._substeps = round(self.control_timestep / model.opt.timestep)
-        limit = reference.task.time_limit
-        self._max_steps = int(np.ceil(limit / self.control_timestep - 1e-9))
-        self._batch = mujoco.batch.Batch(model, nsim=num_envs, nthread=threads, persistent=True)
-        batch = self._batch
-        self._disable_flags = batch.expand("opt.disableflags")
-        time = batch.bind("time")
-        self._sim = common.SimArrays(
-            batch.bind("qpos"),
-            batch.bind("qvel"),
-            batch.bind("act"),
-            batch.bind("ctrl"),
-            batch.bind("sensordata"),
-            lambda: time,
-            batch.expand("opt.wind"),
-        )
-        self._worlds = self._task.make_worlds(model, num_envs)
-        self._seed = seed
-        self._randoms = [np.random.RandomState(seed + i) for i in range(num_envs)]
-        self._steps = np.zeros(num_envs, dtype=np.int64)
-        self._outcome_names = (*self._worlds.metric_names, *self._worlds.context_names)
-        self._task_keys = tuple(reference.observation_spec())
-        self._make_specs(reference)
-        reference.physics.free()
+        self.core = core
+        self.control_timestep = core.control_timestep
+        self._make_specs()
 
-    def _make_specs(self, reference: Any) -> None:
-        n, device = self.batch_size[0], self.device
+    def _make_specs(self) -> None:
+        n, device, core = self.batch_size[0], self.device, self.core
         observation = {
-            name: _observation_spec(spec, n, device)
-            for name, spec in reference.observation_spec().items()
+            name: _observation_spec(spec, n, device) for name, spec in core.observation_spec.items()
         }
         observation["success"] = Categorical(2, shape=(n, 1), dtype=torch.bool, device=device)
         observation["reason"] = Bounded(
             0, len(common.REASONS) - 1, shape=(n, 1), dtype=torch.int64, device=device
         )
-        for name in self._outcome_names:
+        for name in core.outcome_names:
             observation[name] = Unbounded(shape=(n, 1), dtype=torch.float64, device=device)
         self.observation_spec = Composite(observation, shape=(n,), device=device)
-        action = reference.action_spec()
+        action = core.action_spec
         if isinstance(action, dm_specs.DiscreteArray):
             self.action_spec = OneHot(
                 action.num_values, shape=(n, action.num_values), device=device
@@ -145,52 +211,29 @@ class BatchedEnv(EnvBase):
     @property
     def batch(self) -> mujoco.batch.Batch:
         """Returns the mujoco.batch.Batch the worlds run in."""
-        return self._batch
+        return self.core.batch
 
     @property
     def worlds(self) -> common.Worlds:
         """Returns the task logic of the N worlds."""
-        return self._worlds
+        return self.core.worlds
 
     def _set_seed(self, seed: int | None) -> None:
-        self._seed = 0 if seed is None else int(seed)
-        self._randoms = [np.random.RandomState(self._seed + i) for i in range(self.batch_size[0])]
-
-    def _begin(self, ids: np.ndarray) -> None:
-        """Starts new episodes in worlds `ids`, as dm_control's reset does for one."""
-        batch, sim = self._batch, self._sim
-        batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
-        draws = [self._task.draw_episode(self._randoms[i]) for i in ids]
-        self._worlds.begin(sim, ids, draws)
-        # dm_control computes the first observation with actuation disabled: do the same.
-        self._disable_flags[ids] = self._disable_flags[ids].astype(int) | _ACTUATION
-        batch.forward(ids)
-        self._disable_flags[ids] = self._disable_flags[ids].astype(int) & ~_ACTUATION
-        self._steps[ids] = 0
+        self.core.seed(0 if seed is None else int(seed))
 
     def _output(
         self, terminated: np.ndarray, truncated: np.ndarray, reward: np.ndarray | None
     ) -> TensorDict:
-        arrays = dict(self._worlds.observe(self._sim))
-        reason = self._worlds.reason.copy()
-        reason[truncated] = common.REASON_INDEX["timeout"]
-        arrays["reason"] = reason[:, None]
-        arrays["success"] = np.isin(
-            reason, [common.REASON_INDEX[r] for r in common.SUCCESS_REASONS]
-        )[:, None]
-        for name in self._outcome_names:
-            arrays[name] = self._worlds.values[name][:, None]
+        arrays = self.core.observation()
+        arrays.update(
+            {name: value[:, None] for name, value in self.core.outcome(truncated).items()}
+        )
         arrays["terminated"] = terminated[:, None]
         arrays["truncated"] = truncated[:, None]
         arrays["done"] = (terminated | truncated)[:, None]
         if reward is not None:
             arrays["reward"] = reward[:, None]
-        tensors = {
-            # Copies: observations can be views of the batch's buffers, which the next call
-            # overwrites.
-            name: torch.from_numpy(np.array(value))
-            for name, value in arrays.items()
-        }
+        tensors = {name: torch.from_numpy(np.ascontiguousarray(v)) for name, v in arrays.items()}
         out = TensorDict(tensors, batch_size=self.batch_size)
         return out.to(self.device) if self.device.type != "cpu" else out
 
@@ -199,28 +242,12 @@ class BatchedEnv(EnvBase):
         mask = None if tensordict is None else tensordict.get("_reset", None)
         ids = np.arange(n) if mask is None else np.flatnonzero(mask.reshape(n).cpu().numpy())
         if ids.size:
-            self._begin(ids)
+            self.core.reset(ids)
         running = np.zeros(n, dtype=bool)
         return self._output(running, running.copy(), None)
 
-    def _actions(self, action: torch.Tensor) -> np.ndarray:
-        values = action.detach().cpu().numpy()
-        if isinstance(self.action_spec, OneHot):
-            return values.argmax(axis=-1)
-        return values.astype(np.float64)
-
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        batch, sim, worlds = self._batch, self._sim, self._worlds
-        worlds.apply_action(sim, self._actions(tensordict.get("action")))
-        for _ in range(self._substeps):
-            worlds.drive(sim)
-            worlds.blow(sim)
-            before, time_before = sim.sensordata.copy(), sim.time().copy()
-            batch.step(nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
-            worlds.watch(sim, before, time_before)
-        worlds.judge(sim)
-        self._steps += 1
-        reward = worlds.reward(sim)
-        terminated = ~worlds.running()
-        truncated = (self._steps >= self._max_steps) & ~terminated
+        values = tensordict.get("action").detach().cpu().numpy()
+        actions = values.argmax(axis=-1) if isinstance(self.action_spec, OneHot) else values
+        reward, terminated, truncated = self.core.step(actions)
         return self._output(terminated, truncated, reward)

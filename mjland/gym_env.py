@@ -120,6 +120,79 @@ class MjlandEnv(gymnasium.Env):
             self._renderer = None
 
 
+class MjlandVectorEnv(gymnasium.vector.VectorEnv):
+    """N worlds of a task in one mujoco.batch, behind Gymnasium's VectorEnv API.
+
+    `gymnasium.make_vec("mjland/ShipLandingVertical-v0", num_envs=N,
+    vectorization_mode="vector_entry_point")` builds it. Worlds autoreset in the same step
+    (metadata["autoreset_mode"] is SAME_STEP): a finished world's returned observation is its
+    new episode's first; info["final_obs"] holds every world's terminal observation (valid
+    where info["_final_obs"]), info["outcome"] the outcome arrays (success, reason index into
+    mjland.tasks.common.REASONS, metrics) and info["is_success"] whether it landed / caught.
+    `reset(seed=S)` seeds world i with S + i. Observations are float64 like the single env's.
+    """
+
+    metadata = {"autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP}
+
+    def __init__(
+        self,
+        domain: str,
+        task: str,
+        num_envs: int,
+        time_limit: float | None = None,
+        threads: int = 0,
+        **task_kwargs: Any,
+    ) -> None:
+        from gymnasium.vector.utils import batch_space
+
+        from mjland.batch import WorldBatch
+
+        environment_kwargs = {} if time_limit is None else {"time_limit": time_limit}
+        self.core = WorldBatch(
+            domain, task, num_envs, 0, task_kwargs, environment_kwargs, threads=threads
+        )
+        self.num_envs = num_envs
+        self.single_observation_space = spaces.Dict(
+            {name: _space(spec) for name, spec in self.core.observation_spec.items()}
+        )
+        self.single_action_space = _space(self.core.action_spec)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.core.control_timestep)}
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        observation = self.core.observation()
+        return {
+            name: value.astype(self.single_observation_space[name].dtype, copy=False)
+            for name, value in observation.items()
+        }
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict, dict]:
+        if seed is not None:
+            self.core.seed(int(seed))
+        self.core.reset(np.arange(self.num_envs))
+        return self._observation(), {}
+
+    def step(self, actions: Any) -> tuple[dict, np.ndarray, np.ndarray, np.ndarray, dict]:
+        reward, terminated, truncated = self.core.step(np.asarray(actions))
+        observation = self._observation()
+        info: dict[str, Any] = {}
+        done = terminated | truncated
+        if done.any():
+            outcome = self.core.outcome(truncated)
+            info = {
+                "final_obs": observation,
+                "_final_obs": done,
+                "outcome": outcome,
+                "is_success": outcome["success"] & done,
+            }
+            self.core.reset(np.flatnonzero(done))
+            observation = self._observation()
+        return observation, reward, terminated, truncated, info
+
+
 def register_all() -> None:
     """Registers a Gymnasium id for every task in mjland's registry (idempotent)."""
     from mjland import tasks
@@ -130,5 +203,6 @@ def register_all() -> None:
             gymnasium.register(
                 id=name,
                 entry_point="mjland.gym_env:MjlandEnv",
+                vector_entry_point="mjland.gym_env:MjlandVectorEnv",
                 kwargs={"domain": domain, "task": task},
             )

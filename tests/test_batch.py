@@ -83,7 +83,7 @@ def _batched_rollout(name, seed, actions, num_worlds):
 
 
 def _keys(env):
-    return list(env._task_keys)
+    return list(env.core.observation_spec)
 
 
 def _assert_same(dm_rows, batch_rows):
@@ -133,3 +133,39 @@ def test_batched_env_passes_check_env_specs(name):
 def test_cuda_device_returns_gpu_tensors():
     env = BatchedEnv("ship_landing", "vertical", num_envs=4, seed=0, device="cuda")
     assert env.reset()["relative_height"].device.type == "cuda"
+
+
+@pytest.mark.parametrize("name", BATCHED_TASKS)
+def test_gymnasium_make_vec_worlds_equal_single_envs(name):
+    import gymnasium
+
+    from mjland.gym_env import gym_id
+
+    identifier = gym_id(*name.split("/"))
+    vector = gymnasium.make_vec(
+        identifier, num_envs=3, vectorization_mode="vector_entry_point", time_limit=_TIME_LIMIT
+    )
+    singles = [gymnasium.make(identifier, time_limit=_TIME_LIMIT) for _ in range(3)]
+    observation, _ = vector.reset(seed=5)
+    firsts = [env.reset(seed=5 + i)[0] for i, env in enumerate(singles)]
+    random = np.random.RandomState(0)
+    ended = 0
+    for _ in range(70):
+        for i, first in enumerate(firsts):
+            for key, value in first.items():
+                np.testing.assert_array_equal(observation[key][i], value)
+        actions = np.stack([vector.single_action_space.sample() for _ in range(3)])
+        actions = random.uniform(-1, 1, actions.shape).astype(actions.dtype)
+        observation, reward, terminated, truncated, info = vector.step(actions)
+        for i, env in enumerate(singles):
+            single, single_reward, single_terminated, single_truncated, single_info = env.step(
+                actions[i]
+            )
+            assert reward[i] == single_reward
+            assert (terminated[i], truncated[i]) == (single_terminated, single_truncated)
+            if single_terminated or single_truncated:
+                ended += 1
+                assert info["is_success"][i] == single_info["is_success"]
+                single, _ = env.reset()
+            firsts[i] = single
+    assert ended > 0
