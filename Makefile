@@ -22,6 +22,8 @@ demo: $(STAMP)
 		--still renders/ship_landing_vertical.png
 	$(BIN)/mjland render ship_landing/full --policy pid --seed 7 \
 		--task-kwarg sea_state=5 --depth --out renders/ship_landing_full.mp4
+	$(BIN)/mjland render rocket/gimbal --policy scripted --seed 7 \
+		--out renders/rocket_gimbal.mp4 --still renders/rocket_gimbal.png
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
