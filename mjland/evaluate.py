@@ -78,10 +78,11 @@ def run_episode(env: Any, policy: Any, seed: int, record: bool = False) -> dict[
     policy.reset(env, seed)
     episode_return, steps = 0.0, 0
     trace_key = getattr(env.task, "trajectory_key", None)
+    trace_index = getattr(env.task, "trajectory_index", 0)
     trajectory: list[float] = []
     while not time_step.last():
         if record and trace_key is not None:
-            trajectory.append(float(np.ravel(time_step.observation[trace_key])[0]))
+            trajectory.append(float(np.ravel(time_step.observation[trace_key])[trace_index]))
         time_step = env.step(policy(time_step.observation))
         episode_return += float(time_step.reward)
         steps += 1

@@ -132,6 +132,7 @@ class OutcomeTask(base.Task):
     metric_names: tuple[str, ...] = ()
     context_names: tuple[str, ...] = ()
     trajectory_key: str | None = None
+    trajectory_index: int = 0  # element of that observation (e.g. the altitude in a state vector)
     video_camera: str = "chase"
 
     def __init__(self, random: Any = None, time_limit: float = float("inf")) -> None:
