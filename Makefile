@@ -24,6 +24,8 @@ demo: $(STAMP)
 		--task-kwarg sea_state=5 --depth --out renders/ship_landing_full.mp4
 	$(BIN)/mjland render rocket/gimbal --policy scripted --seed 7 \
 		--out renders/rocket_gimbal.mp4 --still renders/rocket_gimbal.png
+	$(BIN)/mjland render intercept/depth --policy scripted --seed 7 --depth \
+		--out renders/intercept_depth.mp4 --still renders/intercept_depth.png
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -34,6 +36,7 @@ test: lint
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/env_speed.py
+	$(BIN)/python benchmarks/render_speed.py
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info .pytest_cache .ruff_cache

@@ -93,10 +93,21 @@ def _cmd_render(args: argparse.Namespace) -> int:
         raise UsageError(f"unknown camera {args.camera!r}; known: {known}")
     every = max(1, round(1.0 / (args.fps * env.control_timestep())))
     fps = 1.0 / (every * env.control_timestep())
+    # Tasks with long actions (intercept: 1 s) hand out frames from inside each action.
+    within_action: list[Any] = []
+    set_frame_hook = getattr(env.physics, "set_frame_hook", None)
+    per_frame = max(1, round(1.0 / (args.fps * env.physics.timestep())))
+    if set_frame_hook is not None and per_frame * env.physics.timestep() < env.control_timestep():
+        fps = 1.0 / (per_frame * env.physics.timestep())
+    else:
+        set_frame_hook = None
+    task_frame = getattr(env.task, "video_frame", None)  # a task's own panels, for --depth
     renderer = render.Renderer(env.physics, args.height, args.width)
     try:
 
         def frame() -> Any:
+            if args.depth and task_frame is not None:
+                return task_frame(env.physics, args.height, args.width)
             rgb = renderer.rgb(env.physics, args.camera)
             if not args.depth:
                 return rgb
@@ -106,11 +117,16 @@ def _cmd_render(args: argparse.Namespace) -> int:
         def frames() -> Any:
             time_step = env.reset()
             policy.reset(env, args.seed)
+            if set_frame_hook is not None:
+                set_frame_hook(per_frame, lambda: within_action.append(frame()))
+                yield frame()
             step = 0
             while not time_step.last():
-                if step % every == 0:
+                if set_frame_hook is None and step % every == 0:
                     yield frame()
                 time_step = env.step(policy(time_step.observation))
+                yield from within_action
+                within_action.clear()
                 step += 1
             last = frame()
             for _ in range(round(fps)):  # hold the final frame for a second

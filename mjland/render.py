@@ -1,9 +1,10 @@
-"""Headless rendering: GL backend selection, RGB/depth/segmentation cameras, panels and video."""
+"""Headless rendering: GL backend selection, cameras (RGB, depth, segmentation), overlays, video."""
 
 from __future__ import annotations
 
 import contextlib
 import ctypes
+import dataclasses
 import functools
 import importlib
 import importlib.util
@@ -18,10 +19,22 @@ import mujoco
 import numpy as np
 
 __all__ = [
+    "Box",
+    "DetectorNoise",
     "RenderBackendError",
     "Renderer",
+    "box_outline",
+    "camera_pose",
+    "dartboard_mask",
     "depth_to_rgb",
+    "detection_box",
+    "draw_detection",
+    "geofence_grid",
+    "look_at",
+    "paint",
     "panel",
+    "project_points",
+    "resize_nearest",
     "select_backend",
     "write_png",
     "write_video",
@@ -392,6 +405,7 @@ class Renderer:
         # Sensor rays (the altimeter's, range sensors') are debugging aids, not part of an image.
         self._options = mujoco.MjvOption()
         self._options.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = 0
+        self._hidden_options: dict[tuple[int, ...], mujoco.MjvOption] = {}
 
     @property
     def model(self) -> mujoco.MjModel:
@@ -418,8 +432,29 @@ class Renderer:
             )
         return camera_id
 
+    def _scene_option(self, hidden_groups: Sequence[int]) -> mujoco.MjvOption:
+        hidden = tuple(sorted({int(group) for group in hidden_groups}))
+        if not hidden:
+            return self._options
+        if hidden not in self._hidden_options:
+            if not all(0 <= group < mujoco.mjNGROUP for group in hidden):
+                raise ValueError(
+                    f"geom groups must be 0-{mujoco.mjNGROUP - 1}, got {list(hidden_groups)}"
+                )
+            option = mujoco.MjvOption()
+            option.flags[:] = self._options.flags
+            option.geomgroup[list(hidden)] = 0
+            self._hidden_options[hidden] = option
+        return self._hidden_options[hidden]
+
     def _render(
-        self, data: Any, camera: str | int, mode: str, shape: tuple[int, ...], dtype: type
+        self,
+        data: Any,
+        camera: str | int | mujoco.MjvCamera,
+        mode: str,
+        shape: tuple[int, ...],
+        dtype: type,
+        hidden_groups: Sequence[int] = (),
     ) -> np.ndarray:
         if self._renderer is None:
             raise RuntimeError("this Renderer was closed; create a new one")
@@ -431,35 +466,50 @@ class Renderer:
         elif mode == "segmentation":
             renderer.enable_segmentation_rendering()
         renderer.update_scene(
-            _data_of(data), camera=self._camera_id(camera), scene_option=self._options
+            _data_of(data),
+            camera=camera if isinstance(camera, mujoco.MjvCamera) else self._camera_id(camera),
+            scene_option=self._scene_option(hidden_groups),
         )
         # Rendering into an array allocated here guarantees callers never share a buffer.
         return renderer.render(out=np.empty(shape, dtype=dtype))
 
-    def rgb(self, data: Any, camera: str | int) -> np.ndarray:
+    def rgb(
+        self, data: Any, camera: str | int | mujoco.MjvCamera, hidden_groups: Sequence[int] = ()
+    ) -> np.ndarray:
         """Returns the colour image, uint8 (height, width, 3).
 
         Args:
             data: a `mujoco.MjData` for this model, or a dm_control `Physics`.
-            camera: a camera name, or its id (-1 is the free camera).
+            camera: a camera name, or its id (-1 is the free camera), or a `mujoco.MjvCamera`
+                (e.g. from `look_at`).
+            hidden_groups: geom groups left out of the image, e.g. the group of a vehicle's own
+                airframe for an onboard camera (MuJoCo draws groups 0-2 by default).
         """
-        return self._render(data, camera, "rgb", (self.height, self.width, 3), np.uint8)
+        shape = (self.height, self.width, 3)
+        return self._render(data, camera, "rgb", shape, np.uint8, hidden_groups)
 
-    def depth(self, data: Any, camera: str | int) -> np.ndarray:
+    def depth(
+        self, data: Any, camera: str | int | mujoco.MjvCamera, hidden_groups: Sequence[int] = ()
+    ) -> np.ndarray:
         """Returns the depth image in metres, float32 (height, width).
 
         Depth is the distance along the camera's optical axis (z-depth, not the length of the
         ray through the pixel). Pixels that see nothing read the far clipping distance,
-        `model.vis.map.zfar * model.stat.extent`.
+        `model.vis.map.zfar * model.stat.extent`. `hidden_groups` as in `rgb`.
         """
-        return self._render(data, camera, "depth", (self.height, self.width), np.float32)
+        shape = (self.height, self.width)
+        return self._render(data, camera, "depth", shape, np.float32, hidden_groups)
 
-    def segmentation(self, data: Any, camera: str | int) -> np.ndarray:
+    def segmentation(
+        self, data: Any, camera: str | int | mujoco.MjvCamera, hidden_groups: Sequence[int] = ()
+    ) -> np.ndarray:
         """Returns int32 (height, width, 2): object id and `mujoco.mjtObj` type per pixel.
 
         Geoms read (geom id, mjOBJ_GEOM); pixels that see nothing read (-1, -1).
+        `hidden_groups` as in `rgb`.
         """
-        return self._render(data, camera, "segmentation", (self.height, self.width, 2), np.int32)
+        shape = (self.height, self.width, 2)
+        return self._render(data, camera, "segmentation", shape, np.int32, hidden_groups)
 
     def close(self) -> None:
         """Frees the GL context; calling it again is harmless."""
@@ -472,6 +522,21 @@ class Renderer:
 
     def __exit__(self, *exc_info: object) -> None:
         self.close()
+
+
+def look_at(
+    lookat: Sequence[float], distance: float, azimuth: float, elevation: float
+) -> mujoco.MjvCamera:
+    """Returns a free camera looking at a world point, for framing moving things in videos.
+
+    azimuth and elevation in degrees (MuJoCo's convention: azimuth 0 looks along +x, elevation
+    -90 looks straight down); distance in metres from the point. Pass it as `camera`.
+    """
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+    camera.lookat[:] = lookat
+    camera.distance, camera.azimuth, camera.elevation = distance, azimuth, elevation
+    return camera
 
 
 # ---------------------------------------------------------------------------------------------
@@ -559,6 +624,270 @@ def panel(frames: Sequence[np.ndarray], labels: Sequence[str] | None = None) -> 
     for image in images[1:]:
         tiles += [separator, image]
     return np.concatenate(tiles, axis=1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Overlays: what a detector and a geofence add to an onboard image
+
+
+def camera_pose(model: Any, data: Any, camera: str | int) -> tuple[np.ndarray, np.ndarray, float]:
+    """Returns a camera's world position (3,), orientation (3, 3) and vertical field of view.
+
+    The orientation's columns are the camera's axes in the world frame: x right, y up, and z
+    backwards (MuJoCo cameras look along their -z). The field of view is in radians. Reads
+    `data.cam_xpos` / `cam_xmat`, so call after `mj_forward` (or a step).
+    """
+    model, data = _model_of(model), _data_of(data)
+    camera_id = camera
+    if isinstance(camera, str):
+        camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if camera_id < 0:
+            raise ValueError(f"unknown camera {camera!r}")
+    camera_id = int(camera_id)
+    position = data.cam_xpos[camera_id].copy()
+    rotation = data.cam_xmat[camera_id].reshape(3, 3).copy()
+    return position, rotation, float(np.radians(model.cam_fovy[camera_id]))
+
+
+@functools.lru_cache(maxsize=16)
+def _pixel_rays(height: int, width: int, fovy: float) -> np.ndarray:
+    """Returns camera-frame rays (H, W, 3) through pixel centres, scaled to z = -1."""
+    half_height = np.tan(fovy / 2.0)
+    half_width = half_height * width / height
+    x = ((np.arange(width) + 0.5) / width * 2.0 - 1.0) * half_width
+    y = (1.0 - (np.arange(height) + 0.5) / height * 2.0) * half_height
+    rays = np.empty((height, width, 3))
+    rays[..., 0] = x[None, :]
+    rays[..., 1] = y[:, None]
+    rays[..., 2] = -1.0
+    rays.flags.writeable = False
+    return rays
+
+
+def project_points(
+    model: Any, data: Any, camera: str | int, height: int, width: int, points: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Returns where world points (P, 3) land in a camera's image, and their depth.
+
+    Returns (pixels (P, 2) as fractional (row, column), with pixel centres at integer + 0.5;
+    z-depth (P,) in metres along the optical axis, <= 0 for points behind the camera).
+    """
+    position, rotation, fovy = camera_pose(model, data, camera)
+    local = (np.asarray(points, float).reshape(-1, 3) - position) @ rotation
+    depth = -local[:, 2]
+    half_height = np.tan(fovy / 2.0)
+    half_width = half_height * width / height
+    with np.errstate(divide="ignore", invalid="ignore"):
+        column = (local[:, 0] / depth / half_width + 1.0) / 2.0 * width
+        row = (1.0 - local[:, 1] / depth / half_height) / 2.0 * height
+    return np.stack([row, column], axis=1), depth
+
+
+@dataclasses.dataclass(frozen=True)
+class DetectorNoise:
+    """Errors of an imperfect object detector, applied to a box found in segmentation.
+
+    miss_rate: probability (0-1) that a visible object is not detected at all.
+    jitter: standard deviation of each box edge's error, as a fraction of the box's size along
+        that edge's axis (0.1 moves edges by about a tenth of the box).
+    """
+
+    miss_rate: float = 0.0
+    jitter: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.miss_rate <= 1.0:
+            raise ValueError(f"miss_rate must be within [0, 1], got {self.miss_rate!r}")
+        if not self.jitter >= 0.0:
+            raise ValueError(f"jitter must be >= 0, got {self.jitter!r}")
+
+    @property
+    def active(self) -> bool:
+        """Returns whether this detector makes any error at all."""
+        return self.miss_rate > 0.0 or self.jitter > 0.0
+
+
+# A detection box: (top, left, bottom, right) pixel indices, bottom and right exclusive.
+Box = tuple[int, int, int, int]
+
+
+def detection_box(
+    segmentation: np.ndarray,
+    geom_ids: Sequence[int],
+    noise: DetectorNoise | None = None,
+    random: Any = None,
+    min_size: int = 1,
+) -> Box | None:
+    """Returns the bounding box of an object's pixels in a segmentation image, or None.
+
+    Args:
+        segmentation: int32 (H, W, 2) from `Renderer.segmentation`.
+        geom_ids: the object's geoms; pixels showing any of them belong to the box.
+        noise: detector errors (missed detections, jittered edges), drawn from `random`.
+        random: a `numpy.random.RandomState` (or Generator); required when noise is active.
+        min_size: boxes smaller than this (pixels) grow around their centre, so a distant
+            object still gets a visible mark.
+
+    Returns None when no pixel shows the object, or the detector missed it.
+    """
+    segmentation = np.asarray(segmentation)
+    if segmentation.ndim != 3 or segmentation.shape[2] != 2:
+        raise ValueError(f"expected a (H, W, 2) segmentation image, got {segmentation.shape}")
+    height, width = segmentation.shape[:2]
+    mask = np.isin(segmentation[..., 0], np.asarray(geom_ids)) & (
+        segmentation[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)  # an int: enums compare slowly
+    )
+    rows = np.flatnonzero(mask.any(axis=1))
+    if rows.size == 0:
+        return None
+    columns = np.flatnonzero(mask.any(axis=0))
+    edges = np.array([rows[0], columns[0], rows[-1] + 1, columns[-1] + 1], float)
+    if noise is not None and noise.active:
+        if random is None:
+            raise ValueError("detector noise needs a random number generator (random=...)")
+        if random.uniform() < noise.miss_rate:
+            return None
+        if noise.jitter > 0.0:
+            size = np.array([edges[2] - edges[0], edges[3] - edges[1]] * 2)
+            edges = edges + random.normal(0.0, 1.0, 4) * noise.jitter * size
+    sizes = [max(round(edges[a + 2] - edges[a]), min_size) for a in (0, 1)]
+    top, left = (round((edges[a] + edges[a + 2] - sizes[a]) / 2.0) for a in (0, 1))
+    bottom, right = top + sizes[0], left + sizes[1]
+    top, bottom = max(top, 0), min(bottom, height)
+    left, right = max(left, 0), min(right, width)
+    if bottom <= top or right <= left:
+        return None
+    return int(top), int(left), int(bottom), int(right)
+
+
+def dartboard_mask(box: Box, height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Returns (box pixels, ring pixels) as boolean (H, W) masks of a dart-board in a box.
+
+    The rings are ellipses inscribed in the box at 1/n, 2/n, ... 1 of its half-axes (n = 1 to
+    3 as the box allows, one ring per 6 pixels of its smaller side), about a pixel wide, with a
+    filled bullseye.
+    """
+    top, left, bottom, right = box
+    inside = np.zeros((height, width), bool)
+    inside[top:bottom, left:right] = True
+    half_rows, half_columns = (bottom - top) / 2.0, (right - left) / 2.0
+    y = np.arange(top, bottom)[:, None] + 0.5 - (top + half_rows)
+    x = np.arange(left, right)[None, :] + 0.5 - (left + half_columns)
+    radius = np.hypot(x / half_columns, y / half_rows)  # 1 on the inscribed ellipse
+    # |grad radius| in 1/pixel, so |radius - r_k| / gradient is the pixel distance to ring k.
+    gradient = np.hypot(x / half_columns**2, y / half_rows**2) / np.maximum(radius, 1e-9)
+    gradient = np.maximum(gradient, 1.0 / max(half_rows, half_columns))
+    count = int(np.clip(min(bottom - top, right - left) // 6, 1, 3))
+    rings = radius < 0.5 / count
+    for k in range(1, count + 1):
+        rings |= np.abs(radius - k / count) / gradient < 0.5
+    mask = np.zeros((height, width), bool)
+    mask[top:bottom, left:right] = rings
+    return inside, mask
+
+
+def draw_detection(
+    depth: np.ndarray, box: Box | None, fill: float, ring: float = 0.0
+) -> np.ndarray:
+    """Returns a copy of a depth image with a detection drawn in: the box filled, rings inside.
+
+    The counter-drone paper's marking: the box reads `fill` (the far value, the paper's white)
+    and its dart-board rings read `ring` (0 m, the paper's black circles). `box=None` returns an
+    unmarked copy.
+    """
+    image = np.array(depth, copy=True)
+    if box is None:
+        return image
+    inside, rings = dartboard_mask(box, *image.shape[:2])
+    image[inside] = fill
+    image[rings] = ring
+    return image
+
+
+def geofence_grid(
+    model: Any,
+    data: Any,
+    camera: str | int,
+    height: int,
+    width: int,
+    low: Sequence[float],
+    high: Sequence[float],
+    position: Sequence[float],
+    reach: float = 1.0,
+    spacing: float = 0.5,
+    max_range: float = 6.0,
+    thickness: tuple[float, float] = (0.012, 0.048),
+) -> np.ndarray:
+    """Returns the z-depth (H, W) float32 of a geofence grid in a camera image, inf elsewhere.
+
+    The geofence is the box `low`-`high` (world frame, metres). Each face that `position` (the
+    vehicle, inside the box) is closer to than `reach` is drawn as a grid of lines `spacing`
+    apart on its plane, within `max_range` of the camera, like a net: each grid pixel holds the
+    plane's depth there, so `np.minimum(depth, grid)` draws it into a depth image with correct
+    occlusion. Lines are `thickness[0]` of the image height wide at `reach` and thicken to
+    `thickness[1]` at the face: nothing is drawn farther than `reach` from every face. Where
+    lines would crowd closer than 3 pixels (near the plane's horizon) they are left out.
+    """
+    low, high = np.asarray(low, float), np.asarray(high, float)
+    position = np.asarray(position, float)
+    origin, rotation, fovy = camera_pose(model, data, camera)
+    rays = _pixel_rays(int(height), int(width), fovy) @ rotation.T  # world frame, z-depth 1
+    ray_length = np.linalg.norm(rays, axis=-1)
+    grid = np.full((height, width), np.inf, np.float32)
+    margins = np.concatenate([position - low, high - position])
+    for face in np.flatnonzero(margins < reach):
+        axis, plane = face % 3, (low if face < 3 else high)[face % 3]
+        closeness = float(np.clip(1.0 - margins[face] / reach, 0.0, 1.0))
+        line_px = height * (thickness[0] + (thickness[1] - thickness[0]) * closeness)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            depth = (plane - origin[axis]) / rays[..., axis]
+        visible = (depth > 0) & (depth * ray_length <= max_range)
+        if not visible.any():
+            continue
+        hits = origin + np.where(visible, depth, np.nan)[..., None] * rays
+        on_line = np.zeros((height, width), bool)
+        for other in (a for a in range(3) if a != axis):
+            coordinate = hits[..., other]
+            inside = (coordinate >= low[other]) & (coordinate <= high[other])
+            visible &= inside
+            offset = (coordinate - low[other]) / spacing
+            to_line = np.abs(offset - np.round(offset)) * spacing  # metres to the nearest line
+            per_row, per_column = np.gradient(coordinate)
+            footprint = np.abs(per_row) + np.abs(per_column)  # metres per pixel on the plane
+            with np.errstate(invalid="ignore"):
+                # Where lines would crowd closer than 3 pixels (towards the plane's horizon)
+                # they are left out rather than merged into a solid band.
+                on_line |= (to_line < 0.5 * line_px * footprint) & (footprint < spacing / 3.0)
+        drawn = visible & on_line & (depth < grid)
+        grid[drawn] = depth[drawn]
+    return grid
+
+
+def paint(image: np.ndarray, mask: np.ndarray, colour: Sequence[int]) -> np.ndarray:
+    """Returns a copy of a uint8 (H, W, 3) image with the masked pixels set to `colour`."""
+    image = np.array(_check_rgb_image(image, "image"), copy=True)
+    image[np.asarray(mask, bool)] = np.asarray(colour, np.uint8)
+    return image
+
+
+def box_outline(box: Box, height: int, width: int, line: int = 1) -> np.ndarray:
+    """Returns a boolean (H, W) mask of a box's border, `line` pixels wide, inside the box."""
+    top, left, bottom, right = box
+    mask = np.zeros((height, width), bool)
+    mask[top:bottom, left:right] = True
+    mask[top + line : bottom - line, left + line : right - line] = False
+    return mask
+
+
+def resize_nearest(image: np.ndarray, height: int, width: int) -> np.ndarray:
+    """Returns an image (H, W, ...) resampled to (height, width) by nearest neighbour.
+
+    For showing small observations (84x84) beside video frames, pixels kept sharp.
+    """
+    image = np.asarray(image)
+    rows = (np.arange(height) * image.shape[0] // height).clip(0, image.shape[0] - 1)
+    columns = (np.arange(width) * image.shape[1] // width).clip(0, image.shape[1] - 1)
+    return image[rows][:, columns]
 
 
 # ---------------------------------------------------------------------------------------------
