@@ -82,7 +82,8 @@ class WorldBatch:
         model = mujoco.MjModel.__copy__(reference.physics.model.ptr)
         reference.physics.free()
         self.substeps = round(self.control_timestep / model.opt.timestep)
-        self.max_steps = int(np.ceil(self.task.time_limit / self.control_timestep - 1e-9))
+        # dm_control's own rule (steps >= time_limit / control_timestep, in floats).
+        self.step_limit = self.task.time_limit / self.control_timestep
         self.batch = mujoco.batch.Batch(model, nsim=num_worlds, nthread=threads, persistent=True)
         self._disable_flags = self.batch.expand("opt.disableflags")
         time = self.batch.bind("time")
@@ -129,7 +130,7 @@ class WorldBatch:
         worlds.judge(sim)
         self.steps += 1
         terminated = ~worlds.running()
-        truncated = (self.steps >= self.max_steps) & ~terminated
+        truncated = (self.steps >= self.step_limit) & ~terminated
         return worlds.reward(sim), terminated, truncated
 
     def observation(self) -> dict[str, np.ndarray]:

@@ -185,6 +185,22 @@ class WorldsTask(OutcomeTask):
         return result
 
 
+class Environment(control.Environment):
+    """dm_control's Environment, except that a true terminal on the last step stays terminal.
+
+    dm_control reports discount 1 (a truncation) on the step that reaches the time limit even
+    when the task terminated on that very step (caught on step 200); mjland's TD targets, the
+    batched env and the outcome all treat that step as terminal, so the discount is 0 here too.
+    """
+
+    def step(self, action: Any) -> Any:
+        time_step = super().step(action)
+        if time_step.last() and time_step.discount == 1.0:
+            if self.task.get_termination(self.physics) is not None:
+                return time_step._replace(discount=0.0)
+        return time_step
+
+
 def make_environment(
     physics: Any,
     task: OutcomeTask,
@@ -201,7 +217,7 @@ def make_environment(
     kwargs = {"time_limit": time_limit, "control_timestep": control_timestep}
     kwargs.update(environment_kwargs or {})
     task._time_limit = float(kwargs["time_limit"])  # noqa: SLF001 - set once, before any episode
-    return control.Environment(physics, task, **kwargs)
+    return Environment(physics, task, **kwargs)
 
 
 def fresh_observation(arrays: Mapping[str, np.ndarray]) -> collections.OrderedDict:

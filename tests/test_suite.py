@@ -239,3 +239,25 @@ def test_torchrl_time_limit_is_truncated_not_terminated(name):
     assert bool(last["truncated"]) and bool(last["done"])
     assert {"reason", "success"} <= set(last.keys())
     env.close()
+
+
+@pytest.mark.parametrize("name", TASK_IDS)
+def test_a_terminal_on_the_last_allowed_step_stays_terminal(name):
+    domain, task = name.split("/")
+    probe = _load(domain, task, seed=0)
+    policy = controllers.BASELINES[(domain, task)]()
+    time_step = probe.reset()
+    policy.reset(probe, 0)
+    steps = 0
+    while not time_step.last():
+        time_step = probe.step(policy(time_step.observation))
+        steps += 1
+    # The same episode with the time limit ending exactly on its terminal step.
+    limit = steps * probe.control_timestep()
+    env = _load(domain, task, seed=0, time_limit=limit)
+    time_step = env.reset()
+    policy.reset(env, 0)
+    while not time_step.last():
+        time_step = env.step(policy(time_step.observation))
+    assert time_step.discount == 0.0
+    assert env.task.outcome(env.physics)["reason"] != "timeout"
