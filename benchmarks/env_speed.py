@@ -1,8 +1,10 @@
 """Env steps per second of each API over the same task, against raw MuJoCo loops.
 
 Part 1, per task: a raw `mujoco.mj_step` loop on the task's compiled model with the same
-physics substeps per control step, the dm_control env (dm_env API), the Gymnasium env and the
-TorchRL env (DMControlWrapper), as steps/s and ratios to the raw loop.
+physics substeps per control step (holding the controls the task set in its first step), the
+dm_control env (dm_env API), the Gymnasium env and the TorchRL env (DMControlWrapper), as
+steps/s and ratios to the raw loop. Every loop applies one fixed action built from the task's
+action spec (`_action`).
 
 Part 2, per task with a batched implementation: the raw loop's physics steps/s, mujoco.batch
 stepping 256 worlds without TorchRL, mjland.batch.BatchedEnv at N = 1, 16, 64, 256 (frames/s
@@ -23,11 +25,17 @@ import gymnasium
 import mujoco
 import numpy as np
 import torch
+from torchrl.data import OneHot
 
 import mjland
 from mjland.gym_env import gym_id
 
-TASKS = (("ship_landing", "vertical"), ("ship_landing", "full"))
+TASKS = (
+    ("ship_landing", "vertical"),
+    ("ship_landing", "full"),
+    ("rocket", "discrete"),
+    ("rocket", "gimbal"),
+)
 
 
 def _rate(step, seconds: float) -> float:
@@ -42,30 +50,46 @@ def _rate(step, seconds: float) -> float:
     return count / elapsed
 
 
-def raw_loop(domain: str, task: str, seconds: float) -> float:
+def _action(spec) -> np.ndarray:
+    """Returns the fixed action the loops apply, built from the task's dm_env action spec.
+
+    Discrete: action 3 (the rocket's main engine) where there is one, else 0. Continuous: the
+    first component (throttle or collective) at -0.5, the others centred.
+    """
+    if hasattr(spec, "num_values"):
+        return np.array(3 if spec.num_values > 3 else 0, dtype=spec.dtype)
+    action = np.zeros(spec.shape, dtype=spec.dtype)
+    action.flat[0] = -0.5
+    return action
+
+
+def _stepped_env(domain: str, task: str):
+    """Returns the task's dm_control env after a reset and one step of `_action`: its ctrl is
+    what the task itself commands for that action (the raw loops then hold it)."""
     env = mjland.load(domain, task, {"random": 0})
     env.reset()
+    env.step(_action(env.action_spec()))
+    return env
+
+
+def raw_loop(domain: str, task: str, seconds: float) -> float:
+    env = _stepped_env(domain, task)
     model, data = env.physics.model.ptr, env.physics.data.ptr
     substeps = round(env.control_timestep() / model.opt.timestep)
-    data.ctrl[:4] = env.physics.hover_thrust()
     return _rate(lambda: mujoco.mj_step(model, data, substeps), seconds)
 
 
 def dm_env_loop(domain: str, task: str, seconds: float) -> float:
     env = mjland.load(domain, task, {"random": 0}, {"time_limit": 1e9})
     env.reset()
-    action = np.full(env.action_spec().shape, -0.5)
-    if action.size == 4:
-        action[1:] = 0.0
+    action = _action(env.action_spec())
     return _rate(lambda: env.step(action), seconds)
 
 
 def gym_loop(domain: str, task: str, seconds: float) -> float:
     env = gymnasium.make(gym_id(domain, task), time_limit=1e9)
     env.reset(seed=0)
-    action = np.full(env.action_space.shape, -0.5, dtype=np.float32)
-    if action.size == 4:
-        action[1:] = 0.0
+    action = _action(mjland.load(domain, task).action_spec()).astype(env.action_space.dtype)
 
     def step() -> None:
         _, _, terminated, truncated, _ = env.step(action)
@@ -78,9 +102,10 @@ def gym_loop(domain: str, task: str, seconds: float) -> float:
 def torchrl_loop(domain: str, task: str, seconds: float) -> float:
     env = mjland.make_torchrl(domain, task, seed=0, environment_kwargs={"time_limit": 1e9})
     tensordict = env.reset()
-    action = torch.full(env.action_spec.shape, -0.5, dtype=env.action_spec.dtype)
-    if action.numel() == 4:
-        action[1:] = 0.0
+    action = torch.as_tensor(_action(mjland.load(domain, task).action_spec()))
+    if isinstance(env.action_spec, OneHot):
+        action = torch.nn.functional.one_hot(action, env.action_spec.shape[-1])
+    action = action.to(env.action_spec.dtype)
     tensordict["action"] = action
     state = {"tensordict": tensordict}
 
@@ -95,12 +120,11 @@ def batch_raw_loop(domain: str, task: str, num_worlds: int, seconds: float) -> f
     """Returns physics steps/s of mujoco.batch stepping the task's model, no task logic."""
     import mujoco.batch
 
-    env = mjland.load(domain, task, {"random": 0})
-    env.reset()
+    env = _stepped_env(domain, task)
     model = mujoco.MjModel.__copy__(env.physics.model.ptr)
     batch = mujoco.batch.Batch(model, nsim=num_worlds, persistent=True)
-    batch.bind("qpos")[:] = env.physics.data.qpos
-    batch.bind("ctrl")[:] = env.physics.data.ctrl
+    for name in ("qpos", "qvel", "act", "ctrl"):
+        batch.bind(name)[:] = getattr(env.physics.data, name)
     substeps = round(env.control_timestep() / model.opt.timestep)
     return num_worlds * substeps * _rate(lambda: batch.step(nstep=substeps), seconds)
 

@@ -12,8 +12,9 @@ horizontal norm in 3-D), the horizontal distance to the pad centre is < 0.5 m an
 "out_of_bounds"; the 20 s limit (the paper's 1000 steps) is "timeout".
 
 Task logic (observations, rewards, touchdown classification, pad drive, episode draws) is
-written as functions over arrays with a leading world axis: the dm_control task below calls them
-for one world, a batched env calls the same functions for N.
+written as functions over arrays with a leading world axis, run by `RocketWorlds`, which keeps
+every episode's state (pad direction, thruster commands, impulse, touchdown, outcome) for N
+worlds: the dm_control task below runs one world of it, the batched env (mjland.batch) N.
 
 Frames and signs (ENU, z up). The planar tasks move in the x-z plane (slide x, slide z and a
 hinge about +y replace the free joint). `theta` is the rotation about +y: positive tilts the nose
@@ -324,7 +325,10 @@ def thrust_magnitude(forces: np.ndarray, jets: np.ndarray) -> np.ndarray:
 
     `jets` (k,) counts the thrusters behind each actuator (the roll couple has two).
     """
-    return np.abs(forces) @ jets
+    total = np.abs(forces[:, 0]) * jets[0]
+    for k in range(1, len(jets)):  # left to right, so every world sums in the same order
+        total = total + np.abs(forces[:, k]) * jets[k]
+    return total
 
 
 def observe_planar(sensors: Mapping[str, np.ndarray], gimbal: bool) -> dict[str, np.ndarray]:
@@ -435,16 +439,17 @@ def reward(kind: str, sensors: Mapping[str, np.ndarray], reason: np.ndarray) -> 
 
 
 class _Indices:
-    """Model addresses the hot path uses, resolved once per physics (named indexing is slow)."""
+    """Model addresses the hot path uses, resolved once per model (named indexing is slow)."""
 
     def __init__(self, model: Any) -> None:
+        model = getattr(model, "ptr", model)
         self.layout = common.SensorLayout(model)
-        ptr = model.ptr
 
         def find(kind: Any, name: str) -> int:
-            return mujoco.mj_name2id(ptr, kind, name)
+            return mujoco.mj_name2id(model, kind, name)
 
         actuator, geom = mujoco.mjtObj.mjOBJ_ACTUATOR, mujoco.mjtObj.mjOBJ_GEOM
+        joint = mujoco.mjtObj.mjOBJ_JOINT
         # Command slots (see `commands`); -1 where the task's model lacks the actuator.
         names = ("main_engine", "gimbal_x", "gimbal_y", "rcs_left", "rcs_right", "rcs_roll")
         ids = np.array([find(actuator, name) for name in names])
@@ -455,6 +460,18 @@ class _Indices:
         self.drag_axes = np.flatnonzero(drag >= 0)  # wind components the model takes
         self.drag = drag[self.drag_axes]
         self.rocket = find(mujoco.mjtObj.mjOBJ_BODY, "rocket")
+        # Rocket state: slide x, slide z and the pitch hinge (planar) or the free joint.
+        self.planar = find(joint, "pitch") >= 0
+        if self.planar:
+            rocket_joints = [find(joint, name) for name in ("x", "z", "pitch")]
+            self.rocket_qpos = model.jnt_qposadr[rocket_joints]
+            self.rocket_qvel = model.jnt_dofadr[rocket_joints]
+        else:
+            root = find(joint, "root")
+            self.rocket_qpos = model.jnt_qposadr[root] + np.arange(7)
+            self.rocket_qvel = model.jnt_dofadr[root] + np.arange(6)
+        pad = find(joint, "pad_slide")
+        self.pad_qpos, self.pad_qvel = int(model.jnt_qposadr[pad]), int(model.jnt_dofadr[pad])
         self.pad_x = self.layout.slices["pad_position"].start
         self.touch = np.array([self.layout.slices[name].start for name in _TOUCH])
         # Thruster force sensors the task's model has, and the jets behind each.
@@ -468,19 +485,175 @@ class _Indices:
         self.nozzle_exit = model.geom_pos[flame, 2] + model.geom_size[flame, 1]
 
 
-class Physics(engine.Physics):
-    """Rocket physics: the pad drive refreshed every physics step, touchdown watched."""
+class RocketWorlds(common.Worlds):
+    """N rocket worlds: their pad drive, thruster commands, impulse and touchdowns.
 
+    Every method works on all N worlds at once through common.SimArrays; the dm_control task
+    runs N = 1 and the batched env N, so both step through exactly this code.
+    """
+
+    metric_names = (
+        "touchdown_vz_rel_mps",
+        "touchdown_vx_rel_mps",
+        "landing_error_m",
+        "tilt_deg",
+        "impulse_Ns",
+    )
+    context_names = ("pad_direction",)
+    _TOUCHDOWN_METRICS = metric_names[:4]
+
+    def __init__(self, task: str, config: Config, model: Any, num_worlds: int) -> None:
+        super().__init__(num_worlds)
+        self.task, self.config = task, config
+        self.index = _Indices(model)
+        self.timestep = float(getattr(model, "ptr", model).opt.timestep)
+        self.pad_speed = float(config.pad_speed)
+        self.wind = np.asarray(config.wind, float)  # (2,) m/s, the same in every world
+        self.pad_direction = np.ones(num_worlds)  # (-) +1 towards +x, -1 towards -x
+        self.command = np.zeros((num_worlds, 6))  # see `commands`
+        self.impulse = np.zeros(num_worlds)  # (N s) total thrust impulse of the episode
+        self.touchdown = np.full((num_worlds, self.index.layout.size), np.nan)
+        self.touchdown_time = np.full(num_worlds, np.nan)  # (s) NaN before the first contact
+        self.just_ended = np.zeros(num_worlds, dtype=bool)  # episodes this step ended
+
+    def begin(self, sim: common.SimArrays, ids: np.ndarray, draws: list[EpisodeDraw]) -> None:
+        """Starts episodes in worlds `ids`: the rocket and the pad in their drawn start state."""
+        index, ids = self.index, np.asarray(ids)
+        self.clear(ids)
+        position = np.array([draw.position for draw in draws]).reshape(len(ids), 3)
+        velocity = np.array([draw.velocity for draw in draws]).reshape(len(ids), 3)
+        euler = np.array([draw.euler for draw in draws]).reshape(len(ids), 3)
+        rates = np.array([draw.angular_velocity for draw in draws]).reshape(len(ids), 3)
+        direction = np.array([draw.pad_direction for draw in draws], float)
+        rows = ids[:, None]
+        if index.planar:
+            sim.qpos[rows, index.rocket_qpos] = np.stack(
+                [position[:, 0], position[:, 2], euler[:, 1]], axis=1
+            )
+            sim.qvel[rows, index.rocket_qvel] = np.stack(
+                [velocity[:, 0], velocity[:, 2], rates[:, 1]], axis=1
+            )
+        else:
+            sim.qpos[rows, index.rocket_qpos] = np.concatenate(
+                [position, euler_to_quat(euler)], axis=1
+            )
+            sim.qvel[rows, index.rocket_qvel] = np.concatenate([velocity, rates], axis=1)
+        pad_velocity = direction * self.pad_speed
+        sim.qpos[ids, index.pad_qpos] = [draw.pad_position for draw in draws]
+        sim.qvel[ids, index.pad_qvel] = pad_velocity
+        sim.ctrl[ids] = 0.0  # thrusters off, gimbal centred
+        sim.ctrl[ids, index.pad_drive] = pad_velocity
+        sim.ctrl[rows, index.drag] = self.wind[index.drag_axes]
+        self.command[ids] = 0.0
+        self.pad_direction[ids] = direction
+        self.impulse[ids] = 0.0
+        self.touchdown[ids] = np.nan
+        self.touchdown_time[ids] = np.nan
+        self.just_ended[ids] = False
+        self.values["pad_direction"][ids] = direction
+        self.values["impulse_Ns"][ids] = 0.0
+
+    def set_commands(self, sim: common.SimArrays, command: np.ndarray) -> None:
+        """Sets every world's thruster and gimbal actuators from commands (N, 6) (see
+        `commands`)."""
+        self.command[:] = command
+        sim.ctrl[:, self.index.command_actuators] = command[:, self.index.command_slots]
+
+    def apply_action(self, sim: common.SimArrays, action: np.ndarray) -> None:
+        """Turns every world's action into thruster and gimbal commands.
+
+        `discrete` takes (N,) integers (or one world's scalar), the others (N, k) in [-1, 1].
+        The commands hold for the whole control step.
+        """
+        action = np.asarray(action).reshape(self.num_worlds, -1)
+        self.set_commands(sim, commands(self.task, action))
+
+    def drive(self, sim: common.SimArrays) -> None:
+        """Sets every world's pad drive reference for one physics step, reversing at the ends.
+
+        The reference comes from the sensors of the state the step integrates (those read
+        before mj_step2, or before the batch's step).
+        """
+        index = self.index
+        reference, self.pad_direction = pad_reference(
+            sim.sensordata[:, index.pad_x], self.pad_direction, self.pad_speed
+        )
+        sim.ctrl[:, index.pad_drive] = reference
+
+    def blow(self, sim: common.SimArrays) -> None:
+        """Nothing to do: the rocket's wind is its drag actuators' ctrl, constant per episode.
+
+        (MuJoCo's fluid model, which reads `opt.wind` in the velocity stage, is off here.)
+        """
+
+    def watch(self, sim: common.SimArrays, before: np.ndarray, time_before: np.ndarray) -> None:
+        """Integrates the thrust impulse and keeps, for worlds touching anything for the first
+        time, the state before the step.
+
+        Touch and actuator-force sensors come from the step's mj_step2: they describe the
+        state before the step, whose snapshot `before` is therefore the touchdown state.
+        """
+        index, sensordata = self.index, sim.sensordata
+        thrust = thrust_magnitude(sensordata[:, index.thrust], index.jets)
+        self.impulse += thrust * self.timestep
+        first = touched(sensordata[:, index.touch]) & np.isnan(self.touchdown_time)
+        if first.any():
+            self.touchdown[first] = before[first]
+            self.touchdown_time[first] = time_before[first]
+
+    def judge(self, sim: common.SimArrays) -> None:
+        """Classifies the running worlds after a control step: landed, crashed, out of bounds."""
+        was_running = self.running()
+        self.values["impulse_Ns"][:] = self.impulse
+        contact = was_running & ~np.isnan(self.touchdown_time)
+        if contact.any():
+            ids = np.flatnonzero(contact)
+            metrics = touchdown_metrics(self.index.layout.split(self.touchdown[ids]))
+            self.reason[ids] = np.where(
+                metrics["success"], common.REASON_INDEX["landed"], common.REASON_INDEX["crashed"]
+            )
+            for name in self._TOUCHDOWN_METRICS:
+                self.values[name][ids] = metrics[name]
+        sensors = self.index.layout.split(sim.sensordata)
+        left = was_running & ~contact & out_of_bounds(sensors)
+        self.reason[left] = common.REASON_INDEX["out_of_bounds"]
+        self.just_ended = was_running & ~self.running()
+
+    def observe(self, sim: common.SimArrays) -> dict[str, np.ndarray]:
+        """Returns the task's observation arrays for every world."""
+        sensors = self.index.layout.split(sim.sensordata)
+        if self.task == "gimbal_3d":
+            return observe_3d(sensors)
+        return observe_planar(sensors, gimbal=self.task == "gimbal")
+
+    def reward(self, sim: common.SimArrays) -> np.ndarray:
+        """Returns every world's reward (N,) for the step just judged.
+
+        The terminal bonus or penalty is paid only in the step that ended the episode.
+        """
+        sensors = self.index.layout.split(sim.sensordata)
+        reason = np.where(self.just_ended, self.reason, common.REASON_INDEX["running"])
+        return reward(self.config.reward, sensors, reason)
+
+
+class Physics(engine.Physics):
+    """Rocket physics: one world of RocketWorlds, its pad driven every physics step."""
+
+    worlds: RocketWorlds | None = None
+    _sim: common.SimArrays | None = None
     _index: _Indices | None = None
-    _touchdown: dict[str, np.ndarray] | None = None
-    _pad_direction: np.ndarray = np.ones(1)
-    _pad_speed: float = _PAD_SPEED
-    _wind: np.ndarray = np.zeros((1, 2))
-    _impulse: float = 0.0
+
+    def sim(self) -> common.SimArrays:
+        """Returns this physics as a single world of arrays (views, built once)."""
+        if self._sim is None:
+            self._sim = common.SimArrays.of_physics(self)
+        return self._sim
 
     @property
     def index(self) -> _Indices:
         """Returns the resolved model addresses (built once per physics)."""
+        if self.worlds is not None:
+            return self.worlds.index
         if self._index is None:
             self._index = _Indices(self.model)
         return self._index
@@ -540,50 +713,28 @@ class Physics(engine.Physics):
 
     def pad_speed(self) -> float:
         """Returns the pad's speed along its track in m/s."""
-        return self._pad_speed
+        return _PAD_SPEED if self.worlds is None else self.worlds.pad_speed
 
     def pad_direction(self) -> float:
         """Returns the pad's current direction of travel (+1 towards +x, -1 towards -x)."""
-        return float(self._pad_direction[0])
+        return 1.0 if self.worlds is None else float(self.worlds.pad_direction[0])
 
     def wind(self) -> np.ndarray:
         """Returns the horizontal wind (2,) in m/s."""
-        return self._wind[0].copy()
+        return np.zeros(2) if self.worlds is None else self.worlds.wind.copy()
 
     def impulse(self) -> float:
         """Returns the total thrust impulse of the episode so far in N s."""
-        return self._impulse
-
-    def begin_episode(self, draw: EpisodeDraw, pad_speed: float, wind: np.ndarray) -> None:
-        """Puts the rocket and the pad in their start state."""
-        self._touchdown = None
-        self._impulse = 0.0
-        self._pad_speed = float(pad_speed)
-        self._pad_direction = np.array([draw.pad_direction])
-        self._wind = np.asarray(wind, float).reshape(1, 2)
-        data = self.named.data
-        if mujoco.mj_name2id(self.model.ptr, mujoco.mjtObj.mjOBJ_JOINT, "pitch") >= 0:
-            data.qpos["x"], data.qpos["z"] = draw.position[0], draw.position[2]
-            data.qpos["pitch"] = draw.euler[1]
-            data.qvel["x"], data.qvel["z"] = draw.velocity[0], draw.velocity[2]
-            data.qvel["pitch"] = draw.angular_velocity[1]
-        else:
-            data.qpos["root"][:3] = draw.position
-            data.qpos["root"][3:] = euler_to_quat(draw.euler[None])[0]
-            data.qvel["root"][:3] = draw.velocity
-            data.qvel["root"][3:] = draw.angular_velocity
-        data.qpos["pad_slide"] = draw.pad_position
-        data.qvel["pad_slide"] = draw.pad_direction * self._pad_speed
-        self.data.ctrl[:] = 0.0
-        self.data.ctrl[self.index.pad_drive] = draw.pad_direction * self._pad_speed
-        self.data.ctrl[self.index.drag] = self._wind[0, self.index.drag_axes]
-        self.set_commands(np.zeros(6))
+        return 0.0 if self.worlds is None else float(self.worlds.impulse[0])
 
     def set_commands(self, command: np.ndarray) -> None:
         """Sets the actuators from one world's commands (6,) (see `commands`)."""
-        index = self.index
-        self.data.ctrl[index.command_actuators] = command[index.command_slots]
-        # Visual only: the plumes show while firing, the flame grows with the throttle.
+        self.worlds.set_commands(self.sim(), np.asarray(command, float).reshape(1, 6))
+        self.show_thrusters()
+
+    def show_thrusters(self) -> None:
+        """Shows the plumes while firing and grows the flame with the throttle (visual only)."""
+        index, command = self.index, self.worlds.command[0]
         self.model.geom_rgba[index.flames, 3] = index.flame_alpha * command[[0, 3, 4]]
         half = 0.5 * _FLAME_LENGTH * max(command[0], 0.05)
         self.model.geom_size[index.flames[0], 1] = half
@@ -591,7 +742,21 @@ class Physics(engine.Physics):
 
     def touchdown(self) -> dict[str, np.ndarray] | None:
         """Returns the sensors just before the first contact, or None before contact."""
-        return self._touchdown
+        if self.worlds is None or np.isnan(self.worlds.touchdown_time[0]):
+            return None
+        return self.index.layout.split(self.worlds.touchdown[:1].copy())
+
+    def after_reset(self) -> None:
+        """Computes the first observation as dm_control does, then readies the first step.
+
+        dm_control's forward runs with actuation disabled, which leaves actuator_velocity at
+        zero; legacy stepping would start the first mj_step2 from it (no drag, and a pad drive
+        kick, in the first physics step). mj_step1 with actuation on recomputes the position
+        and velocity stages (the sensors it refreshes read the same), so the first step is the
+        whole mj_step the batched env takes after its reset.
+        """
+        super().after_reset()
+        mujoco.mj_step1(self.model.ptr, self.data.ptr)
 
     def step(self, nstep: int = 1) -> None:
         """Advances nstep physics steps, driving the pad and watching for contact.
@@ -600,58 +765,52 @@ class Physics(engine.Physics):
         sensors read before mj_step2 describe the state being integrated: the pad's reference
         is computed from them. Touch sensors computed in a step's mj_step2 see the contacts of
         the state before it, so the snapshot taken before that step is the touchdown state;
-        the thrusters' forces it reports are those of that step.
+        the thrusters' forces it reports are those of that step. The batched env runs the same
+        drive / blow / watch around its steps.
         """
-        index = self.index
+        sim, worlds = self.sim(), self.worlds
         model, data = self.model.ptr, self.data.ptr
-        timestep = model.opt.timestep
         with self.check_invalid_state():
             for _ in range(nstep):
-                sensordata = data.sensordata[None]
-                reference, self._pad_direction = pad_reference(
-                    sensordata[:, index.pad_x], self._pad_direction, self._pad_speed
-                )
-                data.ctrl[index.pad_drive] = reference[0]
-                before = sensordata.copy() if self._touchdown is None else None
+                worlds.drive(sim)
+                before, time_before = sim.sensordata.copy(), sim.time()
                 mujoco.mj_step2(model, data)
+                worlds.blow(sim)
                 mujoco.mj_step1(model, data)
-                after = data.sensordata[None]
-                thrust = thrust_magnitude(after[:, index.thrust], index.jets)[0]
-                self._impulse += float(thrust) * timestep
-                if before is not None and touched(after[:, index.touch])[0]:
-                    self._touchdown = index.layout.split(before)
+                worlds.watch(sim, before, time_before)
 
 
-class RocketLanding(common.OutcomeTask):
+class RocketLanding(common.WorldsTask):
     """Land on the moving pad: slowly, upright and near its centre, before the time limit."""
 
-    metric_names = (
-        "touchdown_vz_rel_mps",
-        "touchdown_vx_rel_mps",
-        "landing_error_m",
-        "tilt_deg",
-        "impulse_Ns",
-    )
-    context_names = ("pad_direction",)
+    metric_names = RocketWorlds.metric_names
+    context_names = RocketWorlds.context_names
     video_camera = "chase"
 
     def __init__(self, task: str, config: Config, random: Any = None) -> None:
         super().__init__(random=random)
         self._task = task
-        self._config = config
-        self._wind = np.array([config.wind])
-        self._last_reason = np.array([common.REASON_INDEX["running"]])
-        self._sensors: dict[str, np.ndarray] | None = None
+        self.config = config
         self.trajectory_key = "position" if task == "gimbal_3d" else "rocket"
 
+    def make_worlds(self, model: Any, num_worlds: int) -> RocketWorlds:
+        """Returns the task's logic for N worlds of `model` (the batched env's entry point)."""
+        return RocketWorlds(self._task, self.config, model, num_worlds)
+
+    def draw_episode(self, random: Any) -> EpisodeDraw:
+        """Returns one episode's draw from `random` (the batched env's entry point)."""
+        return draw_episode(random, self.config)
+
+    def _attach(self, physics: Physics) -> RocketWorlds:
+        # Built on first use: dm_control asks for an observation (for its spec) before any reset.
+        if self.worlds is None:
+            self.worlds = physics.worlds = self.make_worlds(physics.model, 1)
+        return self.worlds
+
     def initialize_episode(self, physics: Physics) -> None:
-        self.reset_outcome()
-        draw = draw_episode(self.random, self._config)
-        physics.begin_episode(draw, self._config.pad_speed, self._wind)
-        self._metrics["pad_direction"] = draw.pad_direction
-        self._metrics["impulse_Ns"] = 0.0
-        self._last_reason = np.array([common.REASON_INDEX["running"]])
-        self._sensors = None
+        worlds = self._attach(physics)
+        worlds.begin(physics.sim(), np.array([0]), [self.draw_episode(self.random)])
+        physics.show_thrusters()
 
     def action_spec(self, physics: Physics) -> specs.Array:
         if self._task == "discrete":
@@ -661,36 +820,17 @@ class RocketLanding(common.OutcomeTask):
         return specs.BoundedArray((4,), np.float64, -1.0, 1.0, name="throttle_gimbal_xy_roll")
 
     def before_step(self, action: np.ndarray, physics: Physics) -> None:
-        physics.set_commands(commands(self._task, np.asarray(action).reshape(1, -1))[0])
-
-    def _step_sensors(self, physics: Physics) -> dict[str, np.ndarray]:
-        # after_step reads the sensors once; the reward and observation of that step reuse them.
-        return self._sensors if self._sensors is not None else physics.sensors()
+        self.worlds.apply_action(physics.sim(), action)
+        physics.show_thrusters()
 
     def after_step(self, physics: Physics) -> None:
-        sensors = self._sensors = physics.sensors()
-        self._metrics["impulse_Ns"] = physics.impulse()
-        if self._reason != "running":
-            return
-        contact = physics.touchdown()
-        if contact is not None:
-            metrics = touchdown_metrics(contact)
-            self._reason = "landed" if metrics["success"][0] else "crashed"
-            for name in metrics.keys() - {"success"}:
-                self._metrics[name] = float(metrics[name][0])
-        elif out_of_bounds(sensors)[0]:
-            self._reason = "out_of_bounds"
-        self._last_reason = np.array([common.REASON_INDEX[self._reason]])
+        self.worlds.judge(physics.sim())
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        sensors = self._step_sensors(physics)
-        if self._task == "gimbal_3d":
-            return common.fresh_observation(observe_3d(sensors))
-        return common.fresh_observation(observe_planar(sensors, gimbal=self._task == "gimbal"))
+        return common.fresh_observation(self._attach(physics).observe(physics.sim()))
 
     def get_reward(self, physics: Physics) -> float:
-        sensors = self._step_sensors(physics)
-        return float(reward(self._config.reward, sensors, self._last_reason)[0])
+        return float(self.worlds.reward(physics.sim())[0])
 
 
 @functools.cache
