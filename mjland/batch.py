@@ -86,7 +86,10 @@ class WorldBatch:
         self.step_limit = self.task.time_limit / self.control_timestep
         self.batch = mujoco.batch.Batch(model, nsim=num_worlds, nthread=threads, persistent=True)
         self._disable_flags = self.batch.expand("opt.disableflags")
-        time = self.batch.bind("time")
+        time, ncon = self.batch.bind("time"), self.batch.bind("ncon")
+        self._model_fields: dict[str, np.ndarray] = {}
+        self._world: tuple[mujoco.MjModel, mujoco.MjData] | None = None
+        self._renderers: dict[tuple[int, int], Any] = {}
         self.sim = common.SimArrays(
             self.batch.bind("qpos"),
             self.batch.bind("qvel"),
@@ -95,11 +98,58 @@ class WorldBatch:
             self.batch.bind("sensordata"),
             lambda: time,
             self.batch.expand("opt.wind"),
+            mocap_pos=self.batch.bind("mocap_pos"),
+            mocap_quat=self.batch.bind("mocap_quat"),
+            ncon=lambda: ncon,
+            model_field=self._model_field,
+            world=self.world,
+            renderer=self.renderer,
         )
         self.worlds = self.task.make_worlds(model, num_worlds)
         self.outcome_names = (*self.worlds.metric_names, *self.worlds.context_names)
         self.steps = np.zeros(num_worlds, dtype=np.int64)
+        # The last observation, and which worlds changed since (a step: all; a reset: its ids).
+        self._observed: dict[str, np.ndarray] | None = None
+        self._stale = np.ones(num_worlds, dtype=bool)
         self.seed(seed)
+
+    def _model_field(self, name: str) -> np.ndarray:
+        # Per-world values of a model field, expanded on first use. The fields the tasks write
+        # (intercept: static bodies' body_pos / body_quat, a camera's cam_pos) take effect
+        # without set_const(), as with dm_control, which does not run mj_setConst either.
+        if name not in self._model_fields:
+            self._model_fields[name] = self.batch.expand(name)
+        return self._model_fields[name]
+
+    def world(self, index: int) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """Returns world `index`'s (MjModel, MjData), materialized into one cached pair.
+
+        The pair is rewritten by the next call: use it (render, cast rays) before asking for
+        another world.
+        """
+        batch = self.batch
+        if self._world is None:
+            self._world = (batch.get_model(index), batch.get_data(index))
+        else:
+            batch.get_model(index, self._world[0])
+            batch.get_data(index, self._world[1])
+        return self._world
+
+    def renderer(self, height: int, width: int) -> Any:
+        """Returns the batch's renderer of that image size over the model `world` returns."""
+        from mjland import render
+
+        key = (int(height), int(width))
+        if key not in self._renderers:
+            model = self._world[0] if self._world is not None else self.world(0)[0]
+            self._renderers[key] = render.Renderer(model, *key)
+        return self._renderers[key]
+
+    def close(self) -> None:
+        """Closes the renderers (their GL contexts); calling it again is harmless."""
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
 
     def seed(self, seed: int) -> None:
         """Reseeds world i with RandomState(seed + i); takes effect at its next reset."""
@@ -110,32 +160,57 @@ class WorldBatch:
         batch = self.batch
         batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
         draws = [self.task.draw_episode(self._randoms[i]) for i in ids]
+        for i in ids:
+            self.worlds.randoms[i] = self._randoms[i]
         self.worlds.begin(self.sim, ids, draws)
         # dm_control computes the first observation with actuation disabled: do the same.
         self._disable_flags[ids] = self._disable_flags[ids].astype(int) | _ACTUATION
         batch.forward(ids)
         self._disable_flags[ids] = self._disable_flags[ids].astype(int) & ~_ACTUATION
         self.steps[ids] = 0
+        self._stale[ids] = True
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advances every world one control step; returns (reward, terminated, truncated) (N,)."""
         batch, sim, worlds = self.batch, self.sim, self.worlds
         worlds.apply_action(sim, actions)
         for _ in range(self.substeps):
+            stepping = worlds.stepping()
+            ids = None
+            if stepping is not None and not stepping.all():
+                if not stepping.any():
+                    break  # every world is frozen: its episode ended inside this step
+                ids = np.flatnonzero(stepping)
             worlds.drive(sim)
             worlds.blow(sim)
             before, time_before = sim.sensordata.copy(), sim.time().copy()
-            batch.step(nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
+            batch.step(ids, nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
             worlds.watch(sim, before, time_before)
         worlds.judge(sim)
         self.steps += 1
+        self._stale[:] = True
         terminated = ~worlds.running()
         truncated = (self.steps >= self.step_limit) & ~terminated
         return worlds.reward(sim), terminated, truncated
 
     def observation(self) -> dict[str, np.ndarray]:
-        """Returns every world's observation (fresh arrays: the batch's buffers get reused)."""
-        return {name: np.array(value) for name, value in self.worlds.observe(self.sim).items()}
+        """Returns every world's observation (fresh arrays: the batch's buffers get reused).
+
+        Only the worlds that changed since the last call (through `step` or `reset`) are
+        observed again: after a partial reset, just the reset ones (`Worlds.observe_worlds`),
+        so each state is observed once and a world's renders and detector noise follow its
+        dm_control env's.
+        """
+        stale = self._stale
+        if self._observed is None or stale.all():
+            observed = self.worlds.observe(self.sim)
+            self._observed = {name: np.array(value) for name, value in observed.items()}
+        elif stale.any():
+            ids = np.flatnonzero(stale)
+            for name, value in self.worlds.observe_worlds(self.sim, ids).items():
+                self._observed[name][ids] = value
+        stale[:] = False
+        return {name: value.copy() for name, value in self._observed.items()}
 
     def outcome(self, truncated: np.ndarray) -> dict[str, np.ndarray]:
         """Returns success, reason (indices into REASONS, "timeout" where truncated), metrics."""
@@ -152,7 +227,8 @@ class BatchedEnv(EnvBase):
     Finished worlds are reset through TorchRL's `_reset` masks (the terminal observation stays
     under "next"); `success`, `reason` (index into mjland.tasks.common.REASONS) and the task's
     metrics ride along as tensor keys, as in mjland.make_torchrl. `threads` is the batch's
-    thread count (0: all CPUs).
+    thread count (0: all CPUs). Image tasks render every world with renderers (GL contexts)
+    the env owns: `close()` frees them.
     """
 
     def __init__(
@@ -208,6 +284,11 @@ class BatchedEnv(EnvBase):
         self.done_spec = Composite(
             done=flag.clone(), terminated=flag.clone(), truncated=flag.clone(), shape=(n,)
         )
+
+    def close(self, *, raise_if_closed: bool = True) -> None:
+        """Closes the worlds' renderers (GL contexts), then the env."""
+        self.core.close()
+        super().close(raise_if_closed=raise_if_closed)
 
     @property
     def batch(self) -> mujoco.batch.Batch:

@@ -192,6 +192,10 @@ class MjlandVectorEnv(gymnasium.vector.VectorEnv):
             observation = self._observation()
         return observation, reward, terminated, truncated, info
 
+    def close_extras(self, **kwargs: Any) -> None:
+        """Closes the worlds' renderers (GL contexts)."""
+        self.core.close()
+
 
 def register_all() -> None:
     """Registers a Gymnasium id for every task in mjland's registry (idempotent)."""

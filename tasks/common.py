@@ -47,6 +47,15 @@ class SimArrays:
 
     For a dm_control Physics they are views of its data with a leading axis of 1; for
     mujoco.batch they are the batch's bound fields. `wind` is each world's `opt.wind`.
+
+    Optional, for domains that need them (keyword arguments; None where a runner has none):
+    `mocap_pos` / `mocap_quat` (N, nmocap, 3 / 4) state arrays; `ncon` returns each world's
+    contact count (N,); `model_field(name)` returns an MjModel field with per-world values
+    (N, ...), written in place (the batch expands it on first use); `world(i)` returns world
+    i's (MjModel, MjData) to render it or to pass it to any mj_ function, valid until the next
+    call (the batch materializes it into one cached pair); `renderer(height, width)` returns
+    the runner's mjland.render.Renderer of that size over the model `world` returns, which the
+    runner owns and closes.
     """
 
     def __init__(
@@ -58,15 +67,29 @@ class SimArrays:
         sensordata: np.ndarray,
         time: Callable[[], np.ndarray],
         wind: np.ndarray,
+        *,
+        mocap_pos: np.ndarray | None = None,
+        mocap_quat: np.ndarray | None = None,
+        ncon: Callable[[], np.ndarray] | None = None,
+        model_field: Callable[[str], np.ndarray] | None = None,
+        world: Callable[[int], tuple[Any, Any]] | None = None,
+        renderer: Callable[[int, int], Any] | None = None,
     ) -> None:
         self.qpos, self.qvel, self.act, self.ctrl = qpos, qvel, act, ctrl
         self.sensordata, self.wind = sensordata, wind
-        self._time = time
+        self.mocap_pos, self.mocap_quat = mocap_pos, mocap_quat
+        self._time, self._ncon = time, ncon
+        self._model_field, self._world, self._renderer = model_field, world, renderer
 
     @classmethod
-    def of_physics(cls, physics: Any) -> SimArrays:
-        """Returns views of one dm_control Physics as a single world."""
-        data = physics.data
+    def of_physics(
+        cls, physics: Any, renderer: Callable[[int, int], Any] | None = None
+    ) -> SimArrays:
+        """Returns views of one dm_control Physics as a single world.
+
+        `renderer(height, width)`: the physics' renderers, for domains that render images.
+        """
+        data, model = physics.data, physics.model
         return cls(
             data.qpos[None],
             data.qvel[None],
@@ -74,12 +97,40 @@ class SimArrays:
             data.ctrl[None],
             data.sensordata[None],
             lambda: np.array([physics.data.time]),
-            physics.model.opt.wind[None],
+            model.opt.wind[None],
+            mocap_pos=data.mocap_pos[None],
+            mocap_quat=data.mocap_quat[None],
+            ncon=lambda: np.array([physics.data.ncon]),
+            model_field=lambda name: getattr(physics.model.ptr, name)[None],
+            world=lambda i: (physics.model.ptr, physics.data.ptr),
+            renderer=renderer,
         )
 
     def time(self) -> np.ndarray:
         """Returns each world's simulation time (N,) in s."""
         return self._time()
+
+    def ncon(self) -> np.ndarray:
+        """Returns each world's number of contacts (N,), as of its last physics step."""
+        return self._needs("ncon", self._ncon)()
+
+    def model_field(self, name: str) -> np.ndarray:
+        """Returns an MjModel field's per-world values (N, ...), a live array to write into."""
+        return self._needs("model_field", self._model_field)(name)
+
+    def world(self, index: int) -> tuple[Any, Any]:
+        """Returns world `index`'s (mujoco.MjModel, mujoco.MjData), valid until the next call."""
+        return self._needs("world", self._world)(index)
+
+    def renderer(self, height: int, width: int) -> Any:
+        """Returns the runner's renderer of that image size over the models `world` returns."""
+        return self._needs("renderer", self._renderer)(height, width)
+
+    @staticmethod
+    def _needs(name: str, value: Any) -> Any:
+        if value is None:
+            raise ValueError(f"these SimArrays were built without {name!r}")
+        return value
 
 
 class Worlds:
@@ -95,6 +146,10 @@ class Worlds:
     def __init__(self, num_worlds: int) -> None:
         self.num_worlds = num_worlds
         self.reason = np.zeros(num_worlds, dtype=np.int64)  # indices into REASONS
+        # World i's RNG: the one its current episode was drawn from, set by whoever starts the
+        # episode (dm_control: the task's; the batch: world i's). Noise the task draws during the
+        # episode (intercept's detector) continues it, so both replay the same stream.
+        self.randoms: list[Any] = [None] * num_worlds
         self.values = {
             name: np.full(num_worlds, np.nan) for name in (*self.metric_names, *self.context_names)
         }
@@ -108,6 +163,23 @@ class Worlds:
     def running(self) -> np.ndarray:
         """Returns whether each world's episode is still running (N,)."""
         return self.reason == REASON_INDEX["running"]
+
+    def observe_worlds(self, sim: SimArrays, ids: np.ndarray) -> dict[str, np.ndarray]:
+        """Returns the observation arrays of worlds `ids` only, {name: (len(ids), ...)}.
+
+        This default observes every world (the domain's `observe(sim)`) and keeps those; a
+        domain whose observations cost (images) or draw noise computes only `ids`. The batch
+        re-observes just the worlds it resets, so each state is observed once, as in dm_control.
+        """
+        return {name: value[ids] for name, value in self.observe(sim).items()}
+
+    def stepping(self) -> np.ndarray | None:
+        """Returns which worlds the next physics step advances (N,) bool, or None for all.
+
+        A domain whose episodes end inside a control step (intercept's catch) freezes a world
+        for the rest of it, as its dm_control physics stops stepping there.
+        """
+        return None
 
     def outcome(self, world: int) -> dict[str, Any]:
         """Returns world's {"success", "reason", metrics...}; metrics that do not apply are None."""
@@ -195,9 +267,12 @@ class Environment(control.Environment):
 
     def step(self, action: Any) -> Any:
         time_step = super().step(action)
-        if time_step.last() and time_step.discount == 1.0:
-            if self.task.get_termination(self.physics) is not None:
-                return time_step._replace(discount=0.0)
+        if (
+            time_step.last()
+            and time_step.discount == 1.0
+            and self.task.get_termination(self.physics) is not None
+        ):
+            return time_step._replace(discount=0.0)
         return time_step
 
 

@@ -57,8 +57,11 @@ float Boxes. Each env's Physics owns its renderers (one per image size, created 
 and closes them in `physics.free()`; only the images a task observes are rendered.
 
 Task logic (commands, the inner controller, target motion, observations, rewards, episode
-ends, episode draws) is written as functions over arrays with a leading world axis N; the
-dm_control task calls them with N = 1. `render_images` renders one world from its data.
+ends, episode draws) is written as functions over arrays with a leading world axis N, run by
+`InterceptWorlds` through common.SimArrays: the dm_control task runs it for one world, the
+batched env (mjland.batch) for N, to the bit. Images and range rays are computed world by
+world from that world's MjModel and MjData (`render_images`, `obstacle_ranges`); the batched
+env owns one renderer per image size for all its worlds and closes them in `close()`.
 """
 
 from __future__ import annotations
@@ -283,6 +286,13 @@ class FlightReference:
             command_turn_rate=np.zeros(len(position)),
         )
 
+    def rest(self, world: int, position: np.ndarray, heading: float) -> None:
+        """Puts world's reference at rest at `position` (3,) with `heading` (rad)."""
+        self.position[world] = position
+        self.velocity[world] = self.acceleration[world] = self.command_velocity[world] = 0.0
+        self.heading[world] = heading
+        self.command_turn_rate[world] = 0.0
+
 
 @dataclasses.dataclass(frozen=True)
 class Vehicle:
@@ -330,19 +340,30 @@ def action_command(action: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray,
     return velocity, turn_rate / _CONTROL_TIMESTEP
 
 
-def advance_reference(reference: FlightReference, dt: float) -> None:
+def advance_reference(
+    reference: FlightReference, dt: float, where: np.ndarray | None = None
+) -> None:
     """Advances N references by one physics step of dt seconds, in place.
 
     The reference velocity slews towards the commanded one at _REFERENCE_ACCELERATION, so the
-    airframe is never asked for an impossible step in velocity.
+    airframe is never asked for an impossible step in velocity. `where` (N,) bool limits the
+    step to those worlds; the others keep their reference.
     """
     change = reference.command_velocity - reference.velocity
     limit = _REFERENCE_ACCELERATION * dt
     change = np.minimum(np.maximum(change, -limit), limit)
-    reference.velocity += change
-    reference.acceleration = change / dt
-    reference.position += reference.velocity * dt
-    reference.heading += reference.command_turn_rate * dt
+    if where is None:
+        reference.velocity += change
+        reference.acceleration = change / dt
+        reference.position += reference.velocity * dt
+        reference.heading += reference.command_turn_rate * dt
+        return
+    change = change[where]
+    velocity = reference.velocity[where] + change
+    reference.velocity[where] = velocity
+    reference.acceleration[where] = change / dt
+    reference.position[where] += velocity * dt
+    reference.heading[where] += reference.command_turn_rate[where] * dt
 
 
 def settle_position(reference: FlightReference) -> np.ndarray:
@@ -404,7 +425,13 @@ def rotor_thrusts(
     rate_error[:, 2] -= reference.command_turn_rate
     wrench[:, 1:] = -vehicle.inertia * (_ATTITUDE_GAIN * wrench[:, 1:] + _RATE_GAIN * rate_error)
     wrench[:, 3] = np.minimum(np.maximum(wrench[:, 3], -_MAX_YAW_TORQUE), _MAX_YAW_TORQUE)
-    return np.minimum(np.maximum(wrench @ vehicle.unmix.T, 0.0), vehicle.max_thrust)
+    # wrench @ unmix.T, summed term by term: a matrix product's BLAS kernel (and so its
+    # rounding) depends on N, and each world's thrusts must not depend on how many run.
+    unmix = vehicle.unmix
+    thrust = wrench[:, 0:1] * unmix[:, 0]
+    for k in range(1, 4):
+        thrust = thrust + wrench[:, k : k + 1] * unmix[:, k]
+    return np.minimum(np.maximum(thrust, 0.0), vehicle.max_thrust)
 
 
 def obstacle_distance(points: np.ndarray, layout: ObstacleLayout) -> np.ndarray:
@@ -781,13 +808,46 @@ def _target_in_view(
     return bool(-margin <= row <= size[0] + margin and -margin <= column <= size[1] + margin)
 
 
-# -- dm_control pieces. -----------------------------------------------------------------------
+# -- The task's logic over N worlds. ------------------------------------------------------------
+
+
+def obstacle_ranges(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    origin: np.ndarray,
+    directions: np.ndarray,
+    pursuer_body: int,
+) -> np.ndarray:
+    """Returns what rays (R, 3) from `origin` (3,) hit within RAY_RANGE (R,), -1 for nothing.
+
+    One world, from its model and data. Rays see geom group 0 (arena, obstacles, target), not
+    the pursuer or the geofence.
+    """
+    directions = np.ascontiguousarray(directions, float)
+    count = len(directions)
+    distance = np.empty(count)
+    mujoco.mj_multiRay(
+        model,
+        data,
+        np.array(origin, float),
+        directions.ravel(),
+        _RAY_GROUPS,
+        1,
+        pursuer_body,
+        np.empty(count, np.int32),
+        distance,
+        None,
+        count,
+        RAY_RANGE,
+    )
+    return distance
 
 
 class _Indices:
-    """Model addresses the hot path uses, resolved once per physics (named indexing is slow)."""
+    """Model addresses the hot path uses, resolved once per model (named indexing is slow)."""
 
-    def __init__(self, model: mujoco.MjModel) -> None:
+    def __init__(self, model: Any) -> None:
+        model = getattr(model, "ptr", model)
         self.layout = common.SensorLayout(model)
         slices = self.layout.slices
         self.position = slices["position"]
@@ -797,6 +857,7 @@ class _Indices:
         self.rotors = np.array([model.actuator(name).id for name in _ROTORS])
         self.rotor_act = model.actuator_actadr[self.rotors]
         self.pursuer_body = model.body("quadrotor").id
+        self.pursuer_qpos = int(model.jnt_qposadr[model.body_jntadr[self.pursuer_body]])
         self.target_mocap = int(model.body_mocapid[model.body("target").id])
         self.target_geoms = tuple(
             int(i) for i in np.flatnonzero(model.geom_bodyid == model.body("target").id)
@@ -821,21 +882,257 @@ def _vehicle(model: mujoco.MjModel, rotors: np.ndarray) -> Vehicle:
     )
 
 
+class InterceptWorlds(common.Worlds):
+    """N intercept worlds: obstacle layouts, target motion, pursuer controllers, episode ends.
+
+    Every method works on all N worlds at once through common.SimArrays; the dm_control task
+    runs N = 1 and the batched env N, so both step through exactly this code. An episode ends
+    at the physics step where the pursuer catches the target, touches anything or leaves the
+    geofence: that world is frozen there (`stepping`) for the rest of the action.
+
+    Per world: `draws` (the episode's EpisodeDraw), `layout` (ObstacleLayout, (N, M)),
+    `waypoints` (N, K, 3) and `waypoint` (N,) (the patrol and the leg being flown),
+    `target_position` / `target_velocity` (N, 3), `reference` (FlightReference), `steps`
+    (N,) actions taken, `event` (N,) what ended the episode at a physics step (REASONS
+    indices, "running" while none) and `event_time` (N,) when.
+    """
+
+    metric_names = ("steps_to_catch",)
+    context_names = ("start_distance_m", "obstacle_count")
+
+    def __init__(self, config: Config, pool: ObstaclePool, model: Any, num_worlds: int) -> None:
+        super().__init__(num_worlds)
+        self.config, self.pool = config, pool
+        self.index = _Indices(model)
+        self.timestep = float(getattr(model, "ptr", model).opt.timestep)
+        self.draws: list[EpisodeDraw | None] = [None] * num_worlds
+        total = len(pool.names)
+        self.layout = ObstacleLayout(
+            centre=np.tile(_HIDDEN_OBSTACLE, (num_worlds, total, 1)),
+            yaw=np.zeros((num_worlds, total)),
+            half_size=np.tile(pool.half_size, (num_worlds, 1, 1)),
+            round=np.tile(pool.round, (num_worlds, 1)),
+            active=np.zeros((num_worlds, total), bool),
+        )
+        patrol = _WAYPOINTS if config.target == "waypoints" else 1
+        self.waypoints = np.zeros((num_worlds, patrol, 3))
+        self.waypoint = np.zeros(num_worlds, np.int64)
+        self.target_position = np.zeros((num_worlds, 3))
+        self.target_velocity = np.zeros((num_worlds, 3))
+        self.reference = FlightReference.at_rest(np.zeros((num_worlds, 3)), np.zeros(num_worlds))
+        self.steps = np.zeros(num_worlds, np.int64)
+        self.event = np.full(num_worlds, _RUNNING, np.int64)
+        self.event_time = np.full(num_worlds, np.nan)
+        self.just_ended = np.zeros(num_worlds, bool)  # episodes the last control step ended
+
+    def begin(self, sim: common.SimArrays, ids: np.ndarray, draws: list[EpisodeDraw]) -> None:
+        """Starts episodes in worlds `ids`: obstacles laid out, both drones at their spawns."""
+        index = self.index
+        self.clear(ids)
+        body_pos, body_quat = sim.model_field("body_pos"), sim.model_field("body_quat")
+        cam_pos = sim.model_field("cam_pos")
+        hover = index.vehicle.mass * _GRAVITY / len(_ROTORS)
+        root = index.pursuer_qpos
+        for world, draw in zip(ids, draws, strict=True):
+            self.draws[world] = draw
+            layout = draw.obstacles
+            self.layout.centre[world] = layout.centre[0]
+            self.layout.yaw[world] = layout.yaw[0]
+            self.layout.active[world] = layout.active[0]
+            body_pos[world, index.obstacle_bodies] = layout.centre[0]
+            half = layout.yaw[0] / 2.0
+            zeros = np.zeros_like(half)
+            body_quat[world, index.obstacle_bodies] = np.stack(
+                [np.cos(half), zeros, zeros, np.sin(half)], axis=1
+            )
+            heading = draw.pursuer_heading
+            sim.qpos[world, root : root + 3] = draw.pursuer_position
+            sim.qpos[world, root + 3 : root + 7] = [
+                np.cos(heading / 2.0),
+                0.0,
+                0.0,
+                np.sin(heading / 2.0),
+            ]
+            sim.qvel[world] = 0.0
+            sim.act[world, index.rotor_act] = hover
+            sim.ctrl[world, index.rotors] = hover
+            self.target_position[world] = draw.target_position
+            self.target_velocity[world] = 0.0
+            sim.mocap_pos[world, index.target_mocap] = draw.target_position
+            self.waypoints[world] = draw.waypoints
+            self.reference.rest(world, draw.pursuer_position, heading)
+            cam_pos[world, index.follow_camera] = follow_camera_position(
+                draw.pursuer_position[None], draw.target_position[None]
+            )[0]
+            offset = draw.target_position - draw.pursuer_position
+            self.values["start_distance_m"][world] = float(np.linalg.norm(offset))
+            self.values["obstacle_count"][world] = float(layout.active.sum())
+        self.waypoint[ids] = 0
+        self.steps[ids] = 0
+        self.event[ids] = _RUNNING
+        self.event_time[ids] = np.nan
+        self.just_ended[ids] = False
+
+    def stepping(self) -> np.ndarray:
+        """Returns which worlds the next physics step advances: those no event has ended (N,)."""
+        return self.event == _RUNNING
+
+    def apply_action(self, sim: common.SimArrays, action: Any) -> None:
+        """Holds every world's action (N,) for the coming control step; sets target velocities.
+
+        Raises ValueError unless there is one action 0-4 per world.
+        """
+        value = np.asarray(action).reshape(-1)
+        actions = value.astype(np.int64) if value.size == self.num_worlds else None
+        if actions is None or np.any((actions < 0) | (actions >= len(ACTION_NAMES))):
+            raise ValueError(
+                f"action must be one integer 0-{len(ACTION_NAMES) - 1} "
+                f"({', '.join(ACTION_NAMES)}) per world, got {action!r}"
+            )
+        reference = self.reference
+        velocity, turn_rate = action_command(actions, reference.heading)
+        reference.command_velocity, reference.command_turn_rate = velocity, turn_rate
+        config, target = self.config, self.target_position
+        if config.target == "waypoints":
+            self.waypoint = next_waypoint(target, self.waypoints, self.waypoint)
+        self.target_velocity = target_command(
+            config.target,
+            target,
+            sim.sensordata[:, self.index.position],
+            self.waypoints[np.arange(self.num_worlds), self.waypoint],
+            float(config.target_speed),
+            self.layout,
+        )
+
+    def drive(self, sim: common.SimArrays) -> None:
+        """Advances references and targets one physics step; sets the rotor thrusts.
+
+        Frozen worlds keep theirs (they are not stepped).
+        """
+        live = self.stepping()
+        if not live.any():
+            return
+        where = None if live.all() else live
+        dt = self.timestep
+        advance_reference(self.reference, dt, where)
+        step = self.target_velocity * dt
+        if where is None:
+            self.target_position += step
+        else:
+            self.target_position[where] += step[where]
+        index = self.index
+        sim.mocap_pos[:, index.target_mocap] = self.target_position
+        sensors = sim.sensordata
+        sim.ctrl[:, index.rotors] = rotor_thrusts(
+            sensors[:, index.position],
+            sensors[:, index.velocity],
+            sensors[:, index.orientation],
+            sensors[:, index.gyro],
+            self.reference,
+            index.vehicle,
+        )
+
+    def blow(self, sim: common.SimArrays) -> None:
+        """The arena is still air: nothing to set."""
+
+    def watch(
+        self,
+        sim: common.SimArrays,
+        before: np.ndarray | None = None,
+        time_before: np.ndarray | None = None,
+    ) -> None:
+        """Records, for the worlds just stepped, a catch, touch or geofence exit at this step."""
+        live = self.stepping()
+        reason = episode_event(
+            sim.sensordata[:, self.index.position], self.target_position, sim.ncon() > 0
+        )
+        new = live & (reason != _RUNNING)
+        if new.any():
+            self.event[new] = reason[new]
+            self.event_time[new] = sim.time()[new]
+
+    def judge(self, sim: common.SimArrays) -> None:
+        """Counts the action and ends the episodes an event ended during it."""
+        running = self.running()
+        self.steps[running] += 1
+        ended = running & (self.event != _RUNNING)
+        self.reason[ended] = self.event[ended]
+        caught = ended & (self.event == _CAUGHT)
+        self.values["steps_to_catch"][caught] = self.steps[caught]
+        self.just_ended = ended
+
+    def observe(self, sim: common.SimArrays) -> dict[str, np.ndarray]:
+        """Returns every world's observation arrays (table in the module docstring)."""
+        return self.observe_worlds(sim, np.arange(self.num_worlds))
+
+    def observe_worlds(self, sim: common.SimArrays, ids: np.ndarray) -> dict[str, np.ndarray]:
+        """Returns the observation arrays of worlds `ids` only, {name: (len(ids), ...)}.
+
+        Images and range rays are computed world by world from `sim.world(i)`, rendered with
+        `sim.renderer`; world i's detector noise draws from `randoms[i]`.
+        """
+        index, config = self.index, self.config
+        sensors = sim.sensordata[ids]
+        pursuer = sensors[:, index.position]
+        heading = yaw_of(sensors[:, index.orientation])
+        target = self.target_position[ids]
+        arrays = observe_scalars(pursuer, heading, target, self.steps[ids])
+        if config.images == "none":
+            directions = ray_directions(heading)
+            ranges = np.stack(
+                [
+                    obstacle_ranges(*sim.world(i), pursuer[j], directions[j], index.pursuer_body)
+                    for j, i in enumerate(ids)
+                ]
+            )
+            arrays.update(observe_ranges(ranges, pursuer, heading))
+        if config.images != "none" or config.rgb:
+            images = [
+                render_images(
+                    sim.renderer,
+                    *sim.world(i),
+                    config,
+                    pursuer[j],
+                    target[j],
+                    index.target_geoms,
+                    self.randoms[i],
+                )
+                for j, i in enumerate(ids)
+            ]
+            arrays.update({key: np.stack([image[key] for image in images]) for key in images[0]})
+        return arrays
+
+    def reward(self, sim: common.SimArrays) -> np.ndarray:
+        """Returns every world's reward (N,) for the action just judged.
+
+        The terminal bonus or penalty is paid only in the step that ended the episode.
+        """
+        reason = np.where(self.just_ended, self.reason, _RUNNING)
+        return reward(reason, self.steps)
+
+
+# -- dm_control pieces. -----------------------------------------------------------------------
+
+
 class Physics(engine.Physics):
-    """Intercept physics: the pursuer's inner controller and the kinematic target every step.
+    """Intercept physics: one world of InterceptWorlds, driven every physics step.
 
     It owns one `mjland.render.Renderer` per image size, created on first use and closed by
     `free()` (evaluation, the CLI and tests free their physics; a process that drops an env
     without freeing it leaves its GL context to `mujoco.Renderer`'s own cleanup).
     """
 
+    worlds: InterceptWorlds | None = None
+    _sim: common.SimArrays | None = None
     _index: _Indices | None = None
-    _reference: FlightReference | None = None
-    _target_position: np.ndarray = np.zeros((1, 3))
-    _target_velocity: np.ndarray = np.zeros((1, 3))
-    _event: tuple[int, float] | None = None
     _renderers: dict[tuple[int, int], render.Renderer] | None = None
     _frame_hook: tuple[int, Callable[[], None]] | None = None
+
+    def sim(self) -> common.SimArrays:
+        """Returns this physics as a single world of arrays (views, built once)."""
+        if self._sim is None:
+            self._sim = common.SimArrays.of_physics(self, renderer=self.renderer)
+        return self._sim
 
     @property
     def index(self) -> _Indices:
@@ -862,19 +1159,19 @@ class Physics(engine.Physics):
 
     def target_position(self) -> np.ndarray:
         """Returns the target drone's centre (3,) in m, world frame."""
-        return self._target_position[0].copy()
+        return self.worlds.target_position[0].copy()
 
     def target_velocity(self) -> np.ndarray:
         """Returns the target drone's velocity (3,) in m/s during the current action."""
-        return self._target_velocity[0].copy()
+        return self.worlds.target_velocity[0].copy()
 
     def commanded_heading(self) -> float:
         """Returns the heading the actions steer, in rad (the frame of `forward`)."""
-        return float(self._reference.heading[0])
+        return float(self.worlds.reference.heading[0])
 
     def settle_position(self) -> np.ndarray:
         """Returns where the pursuer comes to rest (3,) in m if the commands stopped now."""
-        return settle_position(self._reference)[0]
+        return settle_position(self.worlds.reference)[0]
 
     def distance_to_target(self) -> float:
         """Returns the pursuer-target distance in m."""
@@ -882,52 +1179,10 @@ class Physics(engine.Physics):
 
     def event(self) -> tuple[str, float] | None:
         """Returns (reason, time in s) of what ended the episode, or None while it runs."""
-        if self._event is None:
+        worlds = self.worlds
+        if worlds is None or worlds.event[0] == _RUNNING:
             return None
-        return common.REASONS[self._event[0]], self._event[1]
-
-    def begin_episode(self, draw: EpisodeDraw) -> None:
-        """Lays out the obstacles and puts both drones at their spawns, the pursuer hovering."""
-        index = self.index
-        model, data = self.model.ptr, self.data.ptr
-        layout = draw.obstacles
-        model.body_pos[index.obstacle_bodies] = layout.centre[0]
-        half = layout.yaw[0] / 2.0
-        model.body_quat[index.obstacle_bodies] = np.stack(
-            [np.cos(half), np.zeros_like(half), np.zeros_like(half), np.sin(half)], axis=1
-        )
-        root = model.jnt_qposadr[model.body_jntadr[index.pursuer_body]]
-        data.qpos[root : root + 3] = draw.pursuer_position
-        data.qpos[root + 3 : root + 7] = [
-            np.cos(draw.pursuer_heading / 2.0),
-            0.0,
-            0.0,
-            np.sin(draw.pursuer_heading / 2.0),
-        ]
-        data.qvel[:] = 0.0
-        hover = index.vehicle.mass * _GRAVITY / len(_ROTORS)
-        data.act[index.rotor_act] = hover
-        data.ctrl[index.rotors] = hover
-        self._target_position = draw.target_position[None].copy()
-        self._target_velocity = np.zeros((1, 3))
-        data.mocap_pos[index.target_mocap] = draw.target_position
-        self._reference = FlightReference.at_rest(
-            draw.pursuer_position[None], np.array([draw.pursuer_heading])
-        )
-        self._event = None
-        model.cam_pos[index.follow_camera] = follow_camera_position(
-            draw.pursuer_position[None], draw.target_position[None]
-        )[0]
-
-    def set_action(self, action: int) -> None:
-        """Holds an action's command (module docstring) until the next one."""
-        reference = self._reference
-        velocity, turn_rate = action_command(np.array([action]), reference.heading)
-        reference.command_velocity, reference.command_turn_rate = velocity, turn_rate
-
-    def set_target_velocity(self, velocity: np.ndarray) -> None:
-        """Sets the target drone's velocity (3,) in m/s until the next action."""
-        self._target_velocity = np.asarray(velocity, float).reshape(1, 3).copy()
+        return common.REASONS[worlds.event[0]], float(worlds.event_time[0])
 
     def set_frame_hook(self, every: int, hook: Callable[[], None] | None) -> None:
         """Calls `hook()` every `every` physics steps (for smooth videos); None removes it."""
@@ -936,42 +1191,26 @@ class Physics(engine.Physics):
     def step(self, nstep: int = 1) -> None:
         """Advances up to nstep physics steps, stopping at the step that ends the episode.
 
-        Each step advances the reference and the target, runs the inner controller, then
-        follows dm_control's legacy stepping (mj_step2 then mj_step1), so sensors and contacts
-        describe the new state when the episode end is checked.
+        Each step advances the reference and the target and runs the inner controller
+        (`InterceptWorlds.drive`), then follows dm_control's legacy stepping (mj_step2 then
+        mj_step1), so sensors and contacts describe the new state when the episode end is
+        checked (`watch`).
         """
-        index = self.index
+        worlds, sim = self.worlds, self.sim()
         model, data = self.model.ptr, self.data.ptr
         dt = float(model.opt.timestep)
-        reference = self._reference
         with self.check_invalid_state():
             for _ in range(nstep):
-                if self._event is not None:
+                if not worlds.stepping()[0]:
                     break
-                advance_reference(reference, dt)
-                self._target_position = self._target_position + self._target_velocity * dt
-                data.mocap_pos[index.target_mocap] = self._target_position[0]
-                sensors = data.sensordata[None]
-                data.ctrl[index.rotors] = rotor_thrusts(
-                    sensors[:, index.position],
-                    sensors[:, index.velocity],
-                    sensors[:, index.orientation],
-                    sensors[:, index.gyro],
-                    reference,
-                    index.vehicle,
-                )[0]
+                worlds.drive(sim)
                 mujoco.mj_step2(model, data)
+                worlds.blow(sim)
                 mujoco.mj_step1(model, data)
-                reason = episode_event(
-                    data.sensordata[None, index.position],
-                    self._target_position,
-                    np.array([data.ncon > 0]),
-                )[0]
-                if reason != _RUNNING:
-                    self._event = (int(reason), float(data.time))
+                worlds.watch(sim)
                 if self._frame_hook is not None:
                     every, hook = self._frame_hook
-                    if round(data.time / dt) % every == 0 or self._event is not None:
+                    if round(data.time / dt) % every == 0 or not worlds.stepping()[0]:
                         hook()
 
     def obstacle_ranges(self, directions: np.ndarray) -> np.ndarray:
@@ -979,24 +1218,13 @@ class Physics(engine.Physics):
 
         Rays see geom group 0 (arena, obstacles, target), not the pursuer or the geofence.
         """
-        directions = np.ascontiguousarray(directions, float)
-        count = len(directions)
-        distance = np.empty(count)
-        mujoco.mj_multiRay(
+        return obstacle_ranges(
             self.model.ptr,
             self.data.ptr,
             self.pursuer_position(),
-            directions.ravel(),
-            _RAY_GROUPS,
-            1,
+            directions,
             self.index.pursuer_body,
-            np.empty(count, np.int32),
-            distance,
-            None,
-            count,
-            RAY_RANGE,
         )
-        return distance
 
     def line_of_sight(
         self, lookat: np.ndarray, distance: float, azimuth: float, elevation: float
@@ -1042,11 +1270,11 @@ class Physics(engine.Physics):
         super().free()
 
 
-class Intercept(common.OutcomeTask):
+class Intercept(common.WorldsTask):
     """Catch the target drone: come within 1 m of it without touching anything or leaving."""
 
-    metric_names = ("steps_to_catch",)
-    context_names = ("start_distance_m", "obstacle_count")
+    metric_names = InterceptWorlds.metric_names
+    context_names = InterceptWorlds.context_names
     trajectory_key = "distance"
     video_camera = "follow"
 
@@ -1054,32 +1282,37 @@ class Intercept(common.OutcomeTask):
         super().__init__(random=random)
         self._config = config
         self._pool = pool
-        self._steps = 0
-        self._draw: EpisodeDraw | None = None
-        self._waypoint = np.zeros(1, int)
         self._video_azimuth = 0.0
         self._video_view = (0.0, _VIDEO_ELEVATION)  # (azimuth, elevation) in deg
 
     @property
     def draw(self) -> EpisodeDraw | None:
         """Returns the current episode's draw (spawns, patrol, obstacle layout)."""
-        return self._draw
+        return None if self.worlds is None else self.worlds.draws[0]
 
     @property
     def steps(self) -> int:
         """Returns how many actions the current episode has taken."""
-        return self._steps
+        return 0 if self.worlds is None else int(self.worlds.steps[0])
+
+    def make_worlds(self, model: Any, num_worlds: int) -> InterceptWorlds:
+        """Returns the task's logic for N worlds of `model` (the batched env's entry point)."""
+        return InterceptWorlds(self._config, self._pool, model, num_worlds)
+
+    def draw_episode(self, random: Any) -> EpisodeDraw:
+        """Returns one episode's draw from `random` (the batched env's entry point)."""
+        return draw_episode(random, self._config, self._pool)
+
+    def _attach(self, physics: Physics) -> InterceptWorlds:
+        if self.worlds is None:
+            self.worlds = physics.worlds = self.make_worlds(physics.model, 1)
+        return self.worlds
 
     def initialize_episode(self, physics: Physics) -> None:
-        self.reset_outcome()
-        draw = self._draw = draw_episode(self.random, self._config, self._pool)
-        physics.begin_episode(draw)
-        self._steps = 0
-        self._waypoint = np.zeros(1, int)
-        self._metrics["start_distance_m"] = float(
-            np.linalg.norm(draw.target_position - draw.pursuer_position)
-        )
-        self._metrics["obstacle_count"] = float(draw.obstacles.active.sum())
+        worlds = self._attach(physics)
+        draw = self.draw_episode(self.random)
+        worlds.randoms[0] = self.random  # the detector's noise continues the task RNG
+        worlds.begin(physics.sim(), np.array([0]), [draw])
         offset = draw.target_position - draw.pursuer_position
         self._video_azimuth = float(np.degrees(np.arctan2(offset[1], offset[0]))) + _VIDEO_SIDE
         self._video_view = (self._video_azimuth, _VIDEO_ELEVATION)
@@ -1088,59 +1321,19 @@ class Intercept(common.OutcomeTask):
         return specs.DiscreteArray(len(ACTION_NAMES), dtype=np.int64, name="action")
 
     def before_step(self, action: Any, physics: Physics) -> None:
-        value = np.asarray(action).reshape(-1)
-        if value.size != 1 or not 0 <= int(value[0]) < len(ACTION_NAMES):
-            raise ValueError(
-                f"action must be one integer 0-{len(ACTION_NAMES) - 1} "
-                f"({', '.join(ACTION_NAMES)}), got {action!r}"
-            )
-        physics.set_action(int(value[0]))
-        target = physics.target_position()[None]
-        if self._config.target == "waypoints":
-            self._waypoint = next_waypoint(target, self._draw.waypoints[None], self._waypoint)
-        velocity = target_command(
-            self._config.target,
-            target,
-            physics.pursuer_position()[None],
-            self._draw.waypoints[None, self._waypoint[0]],
-            float(self._config.target_speed),
-            self._draw.obstacles,
-        )
-        physics.set_target_velocity(velocity[0])
+        self.worlds.apply_action(physics.sim(), action)
 
     def after_step(self, physics: Physics) -> None:
-        self._steps += 1
-        event = physics.event()
-        if event is not None and self._reason == "running":
-            self._reason = event[0]
-            if self._reason == "caught":
-                self._metrics["steps_to_catch"] = float(self._steps)
+        self.worlds.judge(physics.sim())
 
     def get_reward(self, physics: Physics) -> float:
-        reason = np.array([common.REASON_INDEX[self._reason]])
-        return float(reward(reason, np.array([self._steps]))[0])
+        return float(self.worlds.reward(physics.sim())[0])
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        pursuer = physics.pursuer_position()
-        heading = np.array([physics.pursuer_heading()])
-        target = physics.target_position()
-        arrays = observe_scalars(pursuer[None], heading, target[None], np.array([self._steps]))
-        if self._config.images == "none":
-            ranges = physics.obstacle_ranges(ray_directions(heading)[0])
-            arrays.update(observe_ranges(ranges[None], pursuer[None], heading))
+        arrays = self._attach(physics).observe(physics.sim())
+        images = {key: arrays.pop(key) for key in ("depth", "rgb") if key in arrays}
         observation = common.fresh_observation(arrays)
-        observation.update(
-            render_images(
-                physics.renderer,
-                physics,
-                physics,
-                self._config,
-                pursuer,
-                target,
-                physics.index.target_geoms,
-                self.random,
-            )
-        )
+        observation.update((key, np.array(value[0])) for key, value in images.items())
         return observation
 
     def observation_spec(self, physics: Physics) -> collections.OrderedDict:
@@ -1217,16 +1410,21 @@ class Intercept(common.OutcomeTask):
             round(height * depth.shape[1] / depth.shape[0]),
         )
         observed = "observation" if self._config.images != "none" else "depth (not observed)"
+        reason = common.REASONS[self.worlds.reason[0]]
         labels = [
-            f"step {self._steps}  {self._reason if self._reason != 'running' else ''}".strip(),
+            f"step {self.steps}  {reason if reason != 'running' else ''}".strip(),
             "onboard rgb: detection, geofence",
             f"{observed}: {depth.shape[0]}x{depth.shape[1]} depth 0-{FAR:g} m",
         ]
         return render.panel([follow, rgb, scaled], labels)
 
     def outcome(self, physics: Physics) -> dict[str, Any]:
-        result = super().outcome(physics)
-        if result["reason"] == "running" and self._steps * _CONTROL_TIMESTEP >= (
+        """Returns the episode's outcome; "timeout" once its actions ran out.
+
+        Counted in actions, not physics time: an episode's physics stops at its ending event.
+        """
+        result = self._attach(physics).outcome(0)
+        if result["reason"] == "running" and self.steps * _CONTROL_TIMESTEP >= (
             self._time_limit - 1e-9
         ):
             result["reason"] = "timeout"

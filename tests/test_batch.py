@@ -8,7 +8,7 @@ import torch
 
 import mjland
 from mjland.batch import BatchedEnv
-from mjland.tasks import common
+from mjland.tasks import common, intercept
 
 # Tasks whose logic runs as Worlds (the batched env's requirement).
 BATCHED_TASKS = [
@@ -18,6 +18,21 @@ BATCHED_TASKS = [
 ]
 _TIME_LIMIT = 1.0  # (s) short episodes, so a run crosses several auto-resets
 _STEPS = 120
+# Tasks with long actions (intercept: 1 s, 100 physics steps and a render each) run episodes of
+# a few actions and only a few of them per world: still several auto-resets, in seconds.
+_LONG_ACTION = 0.1  # (s) control timesteps beyond this count as long
+_LONG_EPISODE_ACTIONS = 3
+_LONG_EPISODES = 6  # (per world)
+
+
+def _plan(name, steps):
+    """Returns (time limit in s, control steps) of a task's run of nominally `steps` steps."""
+    env = mjland.load(*name.split("/"))
+    control_timestep = env.control_timestep()
+    env.physics.free()
+    if control_timestep <= _LONG_ACTION:
+        return _TIME_LIMIT, steps
+    return _LONG_EPISODE_ACTIONS * control_timestep, _LONG_EPISODE_ACTIONS * _LONG_EPISODES
 
 
 def _actions(spec, steps, num_worlds, seed):
@@ -27,10 +42,12 @@ def _actions(spec, steps, num_worlds, seed):
     return random.uniform(spec.minimum, spec.maximum, size=(steps, num_worlds, *spec.shape))
 
 
-def _dm_rollout(name, seed, actions):
+def _dm_rollout(name, seed, actions, time_limit=_TIME_LIMIT, task_kwargs=None):
     """Observations, rewards, done flags and outcomes of a dm_control env, reset when done."""
     domain, task = name.split("/")
-    env = mjland.load(domain, task, {"random": seed}, {"time_limit": _TIME_LIMIT})
+    env = mjland.load(
+        domain, task, {**(task_kwargs or {}), "random": seed}, {"time_limit": time_limit}
+    )
     rows = []
     time_step = env.reset()
     rows.append({"observation": time_step.observation})
@@ -48,13 +65,19 @@ def _dm_rollout(name, seed, actions):
         if time_step.last():
             time_step = env.reset()
             rows[-1]["reset_observation"] = time_step.observation
+    env.physics.free()
     return rows
 
 
-def _batched_rollout(name, seed, actions, num_worlds):
+def _batched_rollout(name, seed, actions, num_worlds, time_limit=_TIME_LIMIT, task_kwargs=None):
     domain, task = name.split("/")
     env = BatchedEnv(
-        domain, task, num_worlds, seed=seed, environment_kwargs={"time_limit": _TIME_LIMIT}
+        domain,
+        task,
+        num_worlds,
+        seed=seed,
+        task_kwargs=task_kwargs,
+        environment_kwargs={"time_limit": time_limit},
     )
     tensordict = env.reset()
     rows = [
@@ -79,6 +102,7 @@ def _batched_rollout(name, seed, actions, num_worlds):
                 row["reset_observation"] = {k: next_tensordict[k][i].numpy() for k in _keys(env)}
             rows[i].append(row)
         tensordict = next_tensordict
+    env.close()
     return rows
 
 
@@ -106,20 +130,50 @@ def _assert_same(dm_rows, batch_rows):
 @pytest.mark.parametrize("name", BATCHED_TASKS)
 def test_one_batched_world_equals_the_dm_control_env(name):
     spec = mjland.load(*name.split("/")).action_spec()
-    actions = _actions(spec, _STEPS, 1, seed=0)
-    dm_rows = _dm_rollout(name, 11, actions[:, 0])
-    batch_rows = _batched_rollout(name, 11, actions, 1)[0]
-    assert any(row.get("done") for row in dm_rows)  # the run crossed an auto-reset
+    time_limit, steps = _plan(name, _STEPS)
+    actions = _actions(spec, steps, 1, seed=0)
+    dm_rows = _dm_rollout(name, 11, actions[:, 0], time_limit)
+    batch_rows = _batched_rollout(name, 11, actions, 1, time_limit)[0]
+    assert sum(bool(row.get("done")) for row in dm_rows) >= 2  # the run crossed auto-resets
     _assert_same(dm_rows, batch_rows)
 
 
 @pytest.mark.parametrize("name", BATCHED_TASKS)
 def test_eight_batched_worlds_equal_eight_dm_control_envs(name):
     spec = mjland.load(*name.split("/")).action_spec()
-    actions = _actions(spec, 60, 8, seed=1)
-    batch_rows = _batched_rollout(name, 20, actions, 8)
+    time_limit, steps = _plan(name, 60)
+    actions = _actions(spec, steps, 8, seed=1)
+    batch_rows = _batched_rollout(name, 20, actions, 8, time_limit)
     for i in range(8):
-        _assert_same(_dm_rollout(name, 20 + i, actions[:, i]), batch_rows[i])
+        _assert_same(_dm_rollout(name, 20 + i, actions[:, i], time_limit), batch_rows[i])
+
+
+def test_intercept_episodes_ending_inside_an_action_replay_exactly():
+    """A catch, touch or geofence exit freezes its world at that physics step, as in dm_control.
+
+    The target starts 2 m ahead at the pursuer's height, so a forward action catches it half
+    way; the pursuer starts 1.5 m over the geofence floor, so two descents leave it. The
+    detector's noise draws from each world's RNG, after its episode draws, like the env's.
+    """
+    kwargs = {"target_distance": 2.0, "target_height": 0.0, "miss_rate": 0.3, "box_jitter": 0.2}
+    random = np.random.RandomState(2)
+    actions = random.choice(5, size=(12, 4), p=[0.3, 0.1, 0.1, 0.1, 0.4])
+    batch_rows = _batched_rollout("intercept/depth", 30, actions, 4, 4.0, kwargs)
+    reasons = set()
+    for i in range(4):
+        dm_rows = _dm_rollout("intercept/depth", 30 + i, actions[:, i], 4.0, kwargs)
+        _assert_same(dm_rows, batch_rows[i])
+        reasons |= {row["reason"] for row in dm_rows if row.get("done")}
+    assert {"caught", "geofence"} <= reasons, reasons
+
+
+def test_closing_a_batched_intercept_env_closes_its_renderers():
+    env = BatchedEnv("intercept", "depth", num_envs=2, seed=0)
+    env.reset()
+    renderer = env.core.renderer(*intercept.DEPTH_SIZE)
+    env.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        renderer.depth(env.core.world(0)[1], "fpv")
 
 
 @pytest.mark.parametrize("name", BATCHED_TASKS)
@@ -142,15 +196,16 @@ def test_gymnasium_make_vec_worlds_equal_single_envs(name):
     from mjland.gym_env import gym_id
 
     identifier = gym_id(*name.split("/"))
+    time_limit, steps = _plan(name, 70)
     vector = gymnasium.make_vec(
-        identifier, num_envs=3, vectorization_mode="vector_entry_point", time_limit=_TIME_LIMIT
+        identifier, num_envs=3, vectorization_mode="vector_entry_point", time_limit=time_limit
     )
-    singles = [gymnasium.make(identifier, time_limit=_TIME_LIMIT) for _ in range(3)]
+    singles = [gymnasium.make(identifier, time_limit=time_limit) for _ in range(3)]
     observation, _ = vector.reset(seed=5)
     firsts = [env.reset(seed=5 + i)[0] for i, env in enumerate(singles)]
     random = np.random.RandomState(0)
     ended = 0
-    for _ in range(70):
+    for _ in range(steps):
         for i, first in enumerate(firsts):
             for key, value in first.items():
                 np.testing.assert_array_equal(observation[key][i], value)
@@ -169,3 +224,6 @@ def test_gymnasium_make_vec_worlds_equal_single_envs(name):
                 single, _ = env.reset()
             firsts[i] = single
     assert ended > 0
+    vector.close()
+    for env in singles:
+        env.unwrapped.dm_env.physics.free()

@@ -28,15 +28,15 @@ def gl():
 
 def _pose(env, position, heading=0.0, target=None):
     """Puts the pursuer (at rest) and optionally the target somewhere, and recomputes."""
-    physics = env.physics
+    physics, worlds = env.physics, env.task.worlds
     data = physics.data
     data.qpos[:3] = position
     data.qpos[3:7] = [np.cos(heading / 2), 0.0, 0.0, np.sin(heading / 2)]
     data.qvel[:] = 0.0
     if target is not None:
-        physics._target_position = np.asarray(target, float)[None]  # noqa: SLF001
+        worlds.target_position[0] = target
         data.mocap_pos[physics.index.target_mocap] = target
-    physics._reference = intercept.FlightReference.at_rest(  # noqa: SLF001
+    worlds.reference = intercept.FlightReference.at_rest(
         np.asarray(position, float)[None], np.array([heading])
     )
     physics.forward()
