@@ -241,11 +241,35 @@ class OutcomeTask(base.Task):
 class WorldsTask(OutcomeTask):
     """A dm_control task that runs one world of its domain's `Worlds` logic.
 
-    Subclasses build `self.worlds` (N = 1) in `initialize_episode`; termination and outcome
-    are read from it, so they are the batched env's to the bit.
+    Subclasses provide `make_worlds(model, num_worlds)` and `draw_episode(random)` (the batched
+    env's entry points too) and an `action_spec`; stepping, termination, reward, observation
+    and outcome are read from the worlds, so they are the batched env's to the bit. The Physics
+    must offer `sim()` (its data as one world of SimArrays) and a `worlds` attribute.
     """
 
     worlds: Worlds | None = None
+
+    def _attach(self, physics: Any) -> Worlds:
+        # Built on first use: dm_control asks for an observation (for its spec) before any reset.
+        if self.worlds is None:
+            self.worlds = physics.worlds = self.make_worlds(physics.model, 1)
+        return self.worlds
+
+    def initialize_episode(self, physics: Any) -> None:
+        worlds = self._attach(physics)
+        worlds.begin(physics.sim(), np.array([0]), [self.draw_episode(self.random)])
+
+    def before_step(self, action: Any, physics: Any) -> None:
+        self.worlds.apply_action(physics.sim(), np.asarray(action)[None])
+
+    def after_step(self, physics: Any) -> None:
+        self.worlds.judge(physics.sim())
+
+    def get_observation(self, physics: Any) -> collections.OrderedDict:
+        return fresh_observation(self._attach(physics).observe(physics.sim()))
+
+    def get_reward(self, physics: Any) -> float:
+        return float(self.worlds.reward(physics.sim())[0])
 
     def get_termination(self, physics: Any) -> float | None:
         return 0.0 if self.worlds is not None and not self.worlds.running()[0] else None

@@ -1303,11 +1303,6 @@ class Intercept(common.WorldsTask):
         """Returns one episode's draw from `random` (the batched env's entry point)."""
         return draw_episode(random, self._config, self._pool)
 
-    def _attach(self, physics: Physics) -> InterceptWorlds:
-        if self.worlds is None:
-            self.worlds = physics.worlds = self.make_worlds(physics.model, 1)
-        return self.worlds
-
     def initialize_episode(self, physics: Physics) -> None:
         worlds = self._attach(physics)
         draw = self.draw_episode(self.random)
@@ -1319,15 +1314,6 @@ class Intercept(common.WorldsTask):
 
     def action_spec(self, physics: Physics) -> specs.DiscreteArray:
         return specs.DiscreteArray(len(ACTION_NAMES), dtype=np.int64, name="action")
-
-    def before_step(self, action: Any, physics: Physics) -> None:
-        self.worlds.apply_action(physics.sim(), action)
-
-    def after_step(self, physics: Physics) -> None:
-        self.worlds.judge(physics.sim())
-
-    def get_reward(self, physics: Physics) -> float:
-        return float(self.worlds.reward(physics.sim())[0])
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         arrays = self._attach(physics).observe(physics.sim())

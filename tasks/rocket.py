@@ -82,7 +82,6 @@ value, and of a floor scale for the zero-valued ones: vx, vy 2 m/s; y 3 m; pitch
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import functools
 from collections.abc import Mapping, Sequence
@@ -801,36 +800,12 @@ class RocketLanding(common.WorldsTask):
         """Returns one episode's draw from `random` (the batched env's entry point)."""
         return draw_episode(random, self.config)
 
-    def _attach(self, physics: Physics) -> RocketWorlds:
-        # Built on first use: dm_control asks for an observation (for its spec) before any reset.
-        if self.worlds is None:
-            self.worlds = physics.worlds = self.make_worlds(physics.model, 1)
-        return self.worlds
-
-    def initialize_episode(self, physics: Physics) -> None:
-        worlds = self._attach(physics)
-        worlds.begin(physics.sim(), np.array([0]), [self.draw_episode(self.random)])
-        physics.show_thrusters()
-
     def action_spec(self, physics: Physics) -> specs.Array:
         if self._task == "discrete":
             return specs.DiscreteArray(4, dtype=np.int64, name="thrusters")
         if self._task == "gimbal":
             return specs.BoundedArray((2,), np.float64, -1.0, 1.0, name="throttle_gimbal")
         return specs.BoundedArray((4,), np.float64, -1.0, 1.0, name="throttle_gimbal_xy_roll")
-
-    def before_step(self, action: np.ndarray, physics: Physics) -> None:
-        self.worlds.apply_action(physics.sim(), action)
-        physics.show_thrusters()
-
-    def after_step(self, physics: Physics) -> None:
-        self.worlds.judge(physics.sim())
-
-    def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        return common.fresh_observation(self._attach(physics).observe(physics.sim()))
-
-    def get_reward(self, physics: Physics) -> float:
-        return float(self.worlds.reward(physics.sim())[0])
 
 
 @functools.cache

@@ -67,7 +67,6 @@ yaw within +-0.25 rad.
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import functools
 import math
@@ -664,33 +663,11 @@ class ShipLanding(common.WorldsTask):
         """Returns one episode's draw from `random` (the batched env's entry point)."""
         return draw_episode(random, self.config)
 
-    def _attach(self, physics: Physics) -> ShipLandingWorlds:
-        # Built on first use: dm_control asks for an observation (for its spec) before any reset.
-        if self.worlds is None:
-            self.worlds = physics.worlds = self.make_worlds(physics.model, 1)
-        return self.worlds
-
-    def initialize_episode(self, physics: Physics) -> None:
-        worlds = self._attach(physics)
-        worlds.begin(physics.sim(), np.array([0]), [self.draw_episode(self.random)])
-
     def action_spec(self, physics: Physics) -> specs.BoundedArray:
         if self.config.free_flight:
             names = "collective\troll_rate\tpitch_rate\tyaw_rate"
             return specs.BoundedArray((4,), np.float64, -1.0, 1.0, name=names)
         return specs.BoundedArray((1,), np.float64, -1.0, 1.0, name="collective")
-
-    def before_step(self, action: np.ndarray, physics: Physics) -> None:
-        self.worlds.apply_action(physics.sim(), np.asarray(action)[None])
-
-    def after_step(self, physics: Physics) -> None:
-        self.worlds.judge(physics.sim())
-
-    def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        return common.fresh_observation(self._attach(physics).observe(physics.sim()))
-
-    def get_reward(self, physics: Physics) -> float:
-        return float(self.worlds.reward(physics.sim())[0])
 
 
 @functools.cache
