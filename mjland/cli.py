@@ -1,7 +1,8 @@
-"""The `mjland` command: list tasks, evaluate policies, render videos.
+"""The `mjland` command: list tasks, evaluate policies, render videos, train.
 
 Bad input (unknown task, policy or kwarg, missing or corrupt file) prints one line on stderr
-and exits with status 2, without a traceback.
+and exits with status 2, without a traceback; a training run that cannot go on (a Ray worker
+died) prints one line and exits with status 1.
 """
 
 from __future__ import annotations
@@ -143,6 +144,29 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from mjland.train import common
+
+    recipe, overrides = args.recipe, list(args.overrides)
+    if recipe is not None and "=" in recipe:  # `mjland train --resume RUN key=value`
+        recipe, overrides = None, [recipe, *overrides]
+    try:
+        summary = common.train(recipe, overrides, resume=args.resume, out=args.out)
+    except common.RecipeError as error:
+        raise UsageError(str(error)) from None
+    except common.TrainingError as error:
+        print(f"mjland: error: {error}", file=sys.stderr)
+        return 1
+    report = summary["eval"]
+    print(
+        f"{summary['run_dir']}: {summary['frames']} frames, {summary['frames_per_s']:.0f} "
+        f"frames/s, {summary['updates_per_s']:.1f} updates/s; evaluation success "
+        f"{report['success_rate']:.0%} over {report['episodes']} episodes"
+    )
+    print(f"policy: {Path(summary['run_dir']) / 'policy.safetensors'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Returns the parser of the `mjland` command."""
     parser = _Parser(prog="mjland", description="MuJoCo landing and interception tasks.")
@@ -184,10 +208,18 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--height", type=int, default=360)
     video.add_argument("--fps", type=float, default=25.0)
     video.add_argument("--still", type=Path, help="also save the final frame as a PNG")
+
+    training = commands.add_parser("train", help="train a policy from a recipe (TorchRL)")
+    training.add_argument("recipe", nargs="?", help="recipe name in train/configs or a YAML path")
+    training.add_argument(
+        "overrides", nargs="*", metavar="KEY=VALUE", help="recipe overrides, e.g. seed=1073741825"
+    )
+    training.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue a run")
+    training.add_argument("--out", type=Path, metavar="RUN_DIR", help="run folder")
     return parser
 
 
-_COMMANDS = {"tasks": _cmd_tasks, "eval": _cmd_eval, "render": _cmd_render}
+_COMMANDS = {"tasks": _cmd_tasks, "eval": _cmd_eval, "render": _cmd_render, "train": _cmd_train}
 
 
 def _fail(message: str) -> int:

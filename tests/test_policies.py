@@ -126,3 +126,70 @@ def test_checkpoint_for_another_task_is_refused(tmp_path):
     path, _ = _mlp_checkpoint(tmp_path / "policy.safetensors")
     with pytest.raises(PolicyError, match="is for task"):
         policies.CheckpointPolicy(path, "ship_landing/full")
+
+
+def _depth_spec(head="dueling"):
+    return {
+        "inputs": [["depth", [84, 84], 0.05], ["target_offset", [3], 1.0], ["distance", [1], 1.0]],
+        "cnn": {"channels": [8, 16], "kernels": [8, 4], "strides": [4, 2]},
+        "hidden": [32],
+        "activation": "relu",
+        "head": head,
+        "outputs": 5,
+    }
+
+
+def _depth_observation(seed=0):
+    random = np.random.RandomState(seed)
+    return {
+        "depth": random.uniform(0, 20, (84, 84)).astype(np.float32),
+        "target_offset": random.normal(size=3),
+        "distance": np.array([8.0]),
+    }
+
+
+@pytest.mark.parametrize("head", ["linear", "dueling"])
+def test_cnn_and_dueling_networks_are_rebuilt_from_checkpoint_metadata(tmp_path, head):
+    torch.manual_seed(0)
+    spec = _depth_spec(head)
+    network = policies.build_network(spec)
+    keys = [entry[0] for entry in spec["inputs"]]
+    metadata = {
+        "task": "intercept/depth",
+        "policy": {"observation_keys": keys, "network": spec, "action": {"kind": "discrete"}},
+    }
+    tensors = {f"policy.{k}": v for k, v in network.state_dict().items()}
+    path = policies.save_checkpoint(tmp_path / "q.safetensors", tensors, metadata)
+    rebuilt = policies.resolve(str(path), "intercept/depth")
+    original = policies.NetworkPolicy(network, keys, {"kind": "discrete"})
+    for seed in range(5):
+        observation = _depth_observation(seed)
+        np.testing.assert_allclose(rebuilt.values(observation), original.values(observation))
+        assert int(rebuilt(observation)) == int(original(observation))
+
+
+def test_dueling_head_centres_the_advantages():
+    network = policies.build_network(_depth_spec("dueling"))
+    inputs = [torch.as_tensor(v)[None] for v in _depth_observation().values()]
+    features = network.mlp(
+        torch.cat([network.cnns[0](inputs[0].float()[:, None] * 0.05), *inputs[1:]], -1).float()
+    )
+    expected = network.value(features) + network.advantage(features)
+    expected = expected - network.advantage(features).mean(-1, keepdim=True)
+    torch.testing.assert_close(network(*inputs), expected)
+
+
+def test_networks_keep_leading_batch_dimensions():
+    network = policies.build_network(_depth_spec())
+    batch = [torch.as_tensor(v).expand(2, 3, *np.shape(v)) for v in _depth_observation().values()]
+    assert network(*batch).shape == (2, 3, 5)
+
+
+def test_state_trees_round_trip_through_tensors_and_json():
+    tree = {"step": 3, 0: {"exp_avg": torch.ones(2)}, "rng": ("MT19937", np.arange(3), 1.5)}
+    encoded, tensors = policies.pack_state(tree, "s")
+    json.dumps(encoded)  # the non-tensor side is plain JSON
+    restored = policies.unpack_state(encoded, tensors)
+    assert restored["step"] == 3 and restored["rng"][0] == "MT19937"
+    torch.testing.assert_close(restored[0]["exp_avg"], torch.ones(2))
+    np.testing.assert_array_equal(restored["rng"][1], np.arange(3))

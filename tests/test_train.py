@@ -1,0 +1,490 @@
+"""Training: every recipe trains on a tiny budget; checkpoints, resume, DQfD, PER, Ray."""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+
+import numpy as np
+import pytest
+import torch
+import yaml
+from tensordict import TensorDict
+
+from mjland import cli, policies
+from mjland.train import common, dqn
+
+# A few hundred frames and a handful of updates: enough to go through every stage of a run.
+_TINY = [
+    "collector.frames_per_batch=64",
+    "collector.total_frames=192",
+    "collector.init_random_frames=64",
+    "optim.updates_per_batch=3",
+    "replay_buffer.batch_size=16",
+    "replay_buffer.size=2000",
+    "eval.episodes=1",
+    "logger.checkpoint_interval=128",
+]
+_TINY_BY_DOMAIN = {
+    # intercept renders depth at about 60 frames/s: fewer frames
+    "intercept": [
+        "env.num_envs=2",
+        "env.environment_kwargs={time_limit: 20.0}",
+        "collector.frames_per_batch=32",
+        "collector.total_frames=96",
+        "collector.init_random_frames=32",
+        "logger.checkpoint_interval=64",
+    ],
+    "rocket": ["env.num_envs=4"],
+    "ship_landing": ["env.num_envs=4", "env.environment_kwargs={time_limit: 4.0}"],
+}
+_TINY_DQFD = ["dqfd.demo_episodes=1", "dqfd.pretrain_updates=3"]
+
+
+def _tiny(recipe: str) -> list[str]:
+    _, cfg = common.load_recipe(recipe)
+    domain = cfg["env"]["task"].split("/")[0]
+    extra = _TINY_DQFD if cfg["algorithm"] == "dqn" and cfg["dqfd"]["enabled"] else []
+    return [*_TINY, *_TINY_BY_DOMAIN[domain], *extra]
+
+
+def _scalars(run_dir, name):
+    path = run_dir / "logs" / "scalars" / f"{name}.csv"
+    return [(int(step), float(value)) for step, value in csv.reader(path.open())]
+
+
+def _one_line_error(capsys, argv, expected):
+    status = cli.main(argv)
+    err = capsys.readouterr().err
+    assert status == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    assert expected in lines[0], lines[0]
+
+
+REQUIRED_RECIPES = (
+    "ship_landing_vertical_ddpg",
+    "ship_landing_full_ddpg",
+    "rocket_discrete_dqn",
+    "rocket_discrete_double",
+    "rocket_discrete_dueling",
+    "rocket_discrete_per",
+    "rocket_gimbal_ddpg",
+    "intercept_state_dqn",
+    "intercept_depth_dqn",
+    "intercept_depth_dqfd",
+)
+
+
+# -- Recipes. --------------------------------------------------------------------------------
+
+
+def test_every_required_recipe_ships_and_validates():
+    assert set(REQUIRED_RECIPES) <= set(common.recipe_names())
+    for name in common.recipe_names():
+        _, cfg = common.load_recipe(name)
+        assert cfg["seed"] >= 2**30
+        assert {"env", "collector", "replay_buffer", "optim", "network", "logger", "eval"} <= set(
+            cfg
+        )
+
+
+def test_recipe_switches_select_the_dqn_variants():
+    flags = {
+        name: common.load_recipe(name)[1]
+        for name in ("rocket_discrete_double", "rocket_discrete_dueling", "rocket_discrete_per")
+    }
+    assert flags["rocket_discrete_double"]["loss"]["double"]
+    assert flags["rocket_discrete_dueling"]["network"]["dueling"]
+    assert flags["rocket_discrete_per"]["replay_buffer"]["prioritized"]
+    depth = common.load_recipe("intercept_depth_dqn")[1]
+    assert depth["network"]["dueling"] and depth["replay_buffer"]["prioritized"]
+    dqfd = common.load_recipe("intercept_depth_dqfd")[1]
+    assert dqfd["dqfd"]["enabled"] and dqfd["loss"]["n_steps"] == 10
+    assert dqfd["dqfd"]["margin"] == 0.8
+
+
+@pytest.mark.parametrize(
+    "preset, sizes", [("V1", [128, 128]), ("V2", [256, 256]), ("V4", [512, 256, 128])]
+)
+def test_network_presets_are_the_rocket_papers_sizes(preset, sizes):
+    _, cfg = common.load_recipe("rocket_discrete_dqn", [f"network.hidden={preset}"])
+    assert common.hidden_sizes(cfg["network"]["hidden"]) == sizes
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["train", "rocket_discrete_dqm"], "unknown recipe 'rocket_discrete_dqm'; known:"),
+        (
+            ["train", "rocket_discrete_dqn", "optim.learning_rate=1"],
+            "unknown recipe key optim.learning_rate",
+        ),
+        (["train", "rocket_discrete_dqn", "optim.lr=fast"], "optim.lr must be a number"),
+        (["train", "rocket_discrete_dqn", "collector.total_frames=1.5"], "must be an integer"),
+        (["train", "rocket_discrete_dqn", "loss.double=maybe"], "loss.double must be a bool"),
+        (["train", "rocket_discrete_dqn", "network.hidden=V9"], "network.hidden must be"),
+        (["train", "rocket_discrete_dqn", "collector.backend=mpi"], "one of local, ray"),
+        (["train", "rocket_discrete_dqn", "seed=7"], "seed must be >= 2**30"),
+        (["train", "rocket_discrete_dqn", "total_frames"], "KEY=VALUE"),
+        (["train", "--resume", "no/such/run"], "cannot resume"),
+        (["train"], "name a recipe"),
+    ],
+)
+def test_bad_train_input_exits_2_with_one_line(capsys, argv, expected):
+    _one_line_error(capsys, argv, expected)
+
+
+# -- Every recipe, end to end. ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize("recipe", REQUIRED_RECIPES)
+def test_recipe_trains_on_a_tiny_budget_and_its_policy_evaluates(recipe, tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    status = cli.main(["train", recipe, *_tiny(recipe), "--out", str(run_dir)])
+    out = capsys.readouterr().out
+    assert status == 0, out
+    assert "frames/s" in out and "updates/s" in out
+    saved = yaml.safe_load((run_dir / "recipe.yaml").read_text())
+    frames = saved["collector"]["total_frames"]
+    assert saved["recipe"] == recipe and frames in (96, 192)
+    assert (run_dir / "learning_curve.png").stat().st_size > 1000
+    losses = _scalars(run_dir, "train/loss")
+    assert losses and all(math.isfinite(v) for _, v in losses)
+    assert _scalars(run_dir, "eval/success_rate")
+    _, metadata = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
+    assert metadata["frames"] == frames and metadata["task"] == saved["env"]["task"]
+    assert metadata["task_hash"] and metadata["versions"]["torchrl"]
+    task = saved["env"]["task"]
+    policy = str(run_dir / "policy.safetensors")
+    status = cli.main(["eval", task, "--policy", policy, "--episodes", "1", "--seed", "3"])
+    assert status == 0
+    assert "success rate" in capsys.readouterr().out
+
+
+def test_ddpg_with_gaussian_noise_and_prioritized_replay_trains(tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    recipe = "ship_landing_vertical_ddpg"
+    extra = ["exploration.noise=gaussian", "replay_buffer.prioritized=true"]
+    assert cli.main(["train", recipe, *_tiny(recipe), *extra, "--out", str(run_dir)]) == 0
+    capsys.readouterr()
+    assert all(math.isfinite(v) for _, v in _scalars(run_dir, "train/loss_actor"))
+    tensors, _ = policies.load_checkpoint(run_dir / "buffer.safetensors")
+    assert tensors["sum_tree"].unique().numel() > 1  # priorities moved off their initial value
+
+
+def test_dqfd_keeps_its_demonstrations_through_training(tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    recipe = "rocket_discrete_per"
+    extra = ["dqfd.enabled=true", "loss.n_steps=10", *_TINY_DQFD]
+    assert cli.main(["train", recipe, *_tiny(recipe), *extra, "--out", str(run_dir)]) == 0
+    capsys.readouterr()
+    tensors, metadata = policies.load_checkpoint(run_dir / "buffer.safetensors")
+    demos = metadata["protected"]
+    assert demos > 0 and metadata["length"] == demos + 192
+    assert tensors["data/demo"][:demos].all() and not tensors["data/demo"][demos:].any()
+    assert _scalars(run_dir, "pretrain/loss_margin")
+    margins = _scalars(run_dir, "train/loss_margin")
+    assert margins and all(math.isfinite(v) and v >= 0 for _, v in margins)
+
+
+def test_resume_continues_frames_optimizer_and_buffer(tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    argv = ["train", "rocket_discrete_per", *_tiny("rocket_discrete_per"), "--out", str(run_dir)]
+    assert cli.main(argv) == 0
+    tensors, before = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
+    _, buffer_before = policies.load_checkpoint(run_dir / "buffer.safetensors")
+    assert buffer_before["length"] == 192
+    assert cli.main(["train", "--resume", str(run_dir), "collector.total_frames=320"]) == 0
+    capsys.readouterr()
+    resumed, after = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
+    _, buffer_after = policies.load_checkpoint(run_dir / "buffer.safetensors")
+    assert after["frames"] == 320
+    assert buffer_after["length"] == 320  # the saved transitions plus the new ones
+    steps = [k for k in tensors if k.startswith("optim.") and k.endswith(".step")]
+    assert steps and all(resumed[k] > tensors[k] for k in steps)  # Adam's count went on
+    status = cli.main(["train", "--resume", str(run_dir)])
+    assert status == 2 and "already trained 320 frames" in capsys.readouterr().err
+    epsilon = _scalars(run_dir, "train/epsilon")
+    assert [s for s, _ in epsilon] == sorted(s for s, _ in epsilon)  # one curve, in order
+    assert epsilon[-1][1] < epsilon[0][1]
+
+
+def test_a_finished_run_folder_is_not_overwritten(tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    argv = ["train", "rocket_discrete_dqn", *_tiny("rocket_discrete_dqn"), "--out", str(run_dir)]
+    assert cli.main(argv) == 0
+    capsys.readouterr()
+    _one_line_error(capsys, argv, "already holds a run; use --resume")
+
+
+# -- Checkpoints. ----------------------------------------------------------------------------
+
+
+def _trained_run(tmp_path, recipe="rocket_discrete_dueling"):
+    run_dir = tmp_path / "run"
+    assert cli.main(["train", recipe, *_tiny(recipe), "--out", str(run_dir)]) == 0
+    return run_dir
+
+
+def test_checkpoint_round_trip_gives_identical_greedy_actions(tmp_path, capsys):
+    run_dir = _trained_run(tmp_path)
+    capsys.readouterr()
+    import mjland
+
+    from_policy_file = policies.resolve(str(run_dir / "policy.safetensors"), "rocket/discrete")
+    from_checkpoint = policies.resolve(str(run_dir / "checkpoint.safetensors"), "rocket/discrete")
+    tensors, metadata = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
+    spec = metadata["policy"]["network"]
+    assert spec["head"] == "dueling"
+    network = policies.build_network(spec)
+    network.load_state_dict(
+        {
+            k.removeprefix("loss.value_network_params.module.0.module."): v
+            for k, v in tensors.items()
+            if k.startswith("loss.value_network_params.module.0.module.")
+        }
+    )
+    trained = policies.NetworkPolicy(
+        network, metadata["policy"]["observation_keys"], {"kind": "discrete"}
+    )
+    env = mjland.load("rocket", "discrete", {"random": 5})
+    time_step = env.reset()
+    for _ in range(50):
+        observation = time_step.observation
+        action = int(trained(observation))
+        assert int(from_policy_file(observation)) == action == int(from_checkpoint(observation))
+        time_step = env.step(action)
+
+
+def test_checkpoints_hold_no_pickle_and_every_training_tensor(tmp_path, capsys):
+    run_dir = _trained_run(tmp_path, "rocket_discrete_dqn")
+    capsys.readouterr()
+    tensors, metadata = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
+    assert any(k.startswith("loss.target_value_network_params.") for k in tensors)
+    assert any(k.startswith("optim.") for k in tensors) and "rng.torch" in tensors
+    assert "exploration.eps" in tensors
+    for name in ("checkpoint", "policy", "buffer"):
+        data = (run_dir / f"{name}.safetensors").read_bytes()
+        header = data[8 : 8 + int.from_bytes(data[:8], "little")]
+        assert b"\x80\x04" not in header and b"\x80\x05" not in header
+    assert not list(run_dir.glob("*.pt")) and not list(run_dir.glob("*.pkl"))
+
+
+def test_training_state_packs_optimizer_and_rng_without_pickle():
+    parameter = torch.nn.Parameter(torch.ones(3))
+    optimizer = torch.optim.Adam([parameter], lr=1e-3)
+    parameter.grad = torch.ones(3)
+    optimizer.step()
+    state = {"optim": optimizer.state_dict(), "rng": common.rng_states()}
+    encoded, tensors = policies.pack_state(state, "state")
+    restored = policies.unpack_state(encoded, tensors)
+    fresh = torch.optim.Adam([torch.nn.Parameter(torch.ones(3))], lr=1e-3)
+    fresh.load_state_dict(restored["optim"])
+    torch.testing.assert_close(fresh.state_dict()["state"][0]["exp_avg"], torch.full((3,), 0.1))
+    common.set_rng_states(restored["rng"])
+    first = torch.rand(4)
+    common.set_rng_states(restored["rng"])
+    torch.testing.assert_close(torch.rand(4), first)
+
+
+# -- DQN pieces. -----------------------------------------------------------------------------
+
+
+def test_margin_loss_is_zero_when_the_demonstrated_action_leads_by_more_than_the_margin():
+    q = torch.tensor([[2.0, 1.0, 0.5], [0.0, 3.0, 2.1]])
+    expert = torch.nn.functional.one_hot(torch.tensor([0, 1]), 3)
+    torch.testing.assert_close(dqn.large_margin_loss(q, expert, 0.8), torch.zeros(2))
+
+
+def test_margin_loss_is_positive_when_another_action_comes_within_the_margin():
+    q = torch.tensor([[2.0, 1.5, 0.5], [0.0, 3.0, 3.5]])
+    expert = torch.nn.functional.one_hot(torch.tensor([0, 1]), 3)
+    loss = dqn.large_margin_loss(q, expert, 0.8)
+    torch.testing.assert_close(loss, torch.tensor([1.5 + 0.8 - 2.0, 3.5 + 0.8 - 3.0]))
+
+
+def _episode_batch(terminal_at, steps=6, worlds=1):
+    terminated = torch.zeros(worlds, steps, 1, dtype=torch.bool)
+    terminated[:, terminal_at] = True
+    obs = torch.arange(steps, dtype=torch.float32).expand(worlds, steps)[..., None]
+    return TensorDict(
+        {
+            "x": obs,
+            "action": torch.zeros(worlds, steps, 2),
+            "next": {
+                "x": obs + 1,
+                "reward": torch.ones(worlds, steps, 1),
+                "done": terminated.clone(),
+                "terminated": terminated.clone(),
+                "truncated": torch.zeros_like(terminated),
+            },
+        },
+        batch_size=[worlds, steps],
+    )
+
+
+def test_nstep_returns_stop_at_a_terminal_and_carry_its_flag():
+    data = dqn.add_nstep(_episode_batch(terminal_at=3), ["x"], gamma=0.5, n=3)
+    nstep = data["nstep"][0]
+    assert nstep["steps"].reshape(-1).tolist() == [3, 3, 2, 1, 2, 1]
+    assert nstep["x"].reshape(-1).tolist() == [3.0, 4.0, 4.0, 4.0, 6.0, 6.0]
+    assert nstep["terminated"].reshape(-1).tolist() == [False, True, True, True, False, False]
+    torch.testing.assert_close(
+        nstep["reward"].reshape(-1), torch.tensor([1.75, 1.75, 1.5, 1.0, 1.5, 1.0])
+    )
+
+
+def test_demonstrations_are_never_evicted(tmp_path):
+    run = common.Run("test", _buffer_cfg(size=10, prioritized=False), tmp_path, torch.device("cpu"))
+    buffer = common.make_replay_buffer(run)
+    buffer.extend(TensorDict({"x": torch.full((4,), -1.0)}, [4]))
+    buffer.writer.protected = 4
+    for start in range(0, 40, 5):
+        buffer.extend(TensorDict({"x": torch.arange(start, start + 5.0)}, [5]))
+    stored = buffer.storage.get(torch.arange(10))["x"]
+    assert stored[:4].tolist() == [-1.0] * 4
+    assert sorted(stored[4:].tolist()) == list(range(34, 40))
+
+
+def _buffer_cfg(size, prioritized):
+    return {
+        "replay_buffer": {
+            "size": size,
+            "batch_size": 4,
+            "prioritized": prioritized,
+            "alpha": 0.6,
+            "beta": 0.4,
+            "priority_eps": 1e-6,
+            "checkpoint": True,
+        }
+    }
+
+
+def test_prioritized_replay_updates_priorities_with_a_demonstration_bonus(tmp_path):
+    run = common.Run("test", _buffer_cfg(size=16, prioritized=True), tmp_path, torch.device("cpu"))
+    buffer = common.make_replay_buffer(run)
+    demo = torch.tensor([True] * 4 + [False] * 12)[:, None]
+    buffer.extend(TensorDict({"x": torch.arange(16.0), "demo": demo}, [16]))
+    sample = buffer.storage.get(torch.arange(16))
+    before = torch.as_tensor(buffer.sampler._sum_tree[torch.arange(16)])
+    td_error = torch.linspace(0.0, 3.0, 16)
+    common.update_priorities(buffer, sample, td_error, bonus=1.0)
+    after = torch.as_tensor(buffer.sampler._sum_tree[torch.arange(16)])
+    assert not torch.allclose(before, after)
+    expected = (td_error + demo.reshape(-1).float() + 1e-6) ** 0.6
+    torch.testing.assert_close(after, expected, rtol=1e-4, atol=1e-5)
+    # and the buffer round-trips through its pickle-free file
+    common.save_buffer(buffer, tmp_path / "buffer.safetensors")
+    restored = common.make_replay_buffer(run)
+    common.load_buffer(restored, tmp_path / "buffer.safetensors")
+    torch.testing.assert_close(torch.as_tensor(restored.sampler._sum_tree[torch.arange(16)]), after)
+    assert restored.storage.get(torch.arange(16))["x"].tolist() == list(range(16))
+
+
+def test_demonstrations_come_from_the_baseline_in_the_training_layout(tmp_path):
+    cfg = common.load_recipe("rocket_discrete_dqn", ["dqfd.enabled=true", "loss.n_steps=10"])[1]
+    run = common.Run("test", cfg, tmp_path, torch.device("cpu"))
+    env = common.make_env(cfg["env"], cfg["seed"])
+    spec = env.action_spec_unbatched
+    keys = [entry[0] for entry in common.network_inputs("rocket/discrete")]
+    demos = dqn.collect_demonstrations(run, 1, keys, spec)
+    assert demos["demo"].all() and demos["action"].sum(-1).eq(1).all()
+    assert demos["action"].dtype == spec.dtype and demos["rocket"].dtype == torch.float32
+    assert bool(demos["next", "done"][-1]) and not demos["next", "done"][:-1].any()
+    assert int(demos["nstep", "steps"].max()) == 10
+
+
+# -- Ray. ------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray = pytest.importorskip("ray", reason="Ray is optional: pip install 'mjland[distributed]'")
+    ray.init(num_cpus=2, _node_ip_address="127.0.0.1", include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def _ray_run(tmp_path):
+    overrides = [
+        *_tiny("rocket_discrete_dqn"),
+        "collector.backend=ray",
+        "collector.num_workers=2",
+        "collector.timeout_s=60.0",
+    ]
+    return common.start_run("rocket_discrete_dqn", overrides, out=tmp_path / "run")
+
+
+def _exploring_policy(run):
+    spec = common.make_env(run.cfg["env"], run.cfg["seed"]).action_spec_unbatched
+    network_spec = dqn.network_spec(run, spec.shape[-1])
+    network = policies.build_network(network_spec)
+    keys = [entry[0] for entry in network_spec["inputs"]]
+    return dqn.make_policy(run, network, keys, spec)[2]
+
+
+@pytest.fixture(scope="module")
+def two_ray_workers(local_ray, tmp_path_factory):
+    """A RayCollector over two local workers, shared below (its actors are slow to start)."""
+    run = _ray_run(tmp_path_factory.mktemp("ray"))
+    policy = _exploring_policy(run)
+    collector, _ = common.make_collector(run, policy, run.cfg["seed"], total_frames=10**9)
+    yield run, collector, common.batches(collector, 60.0)
+    common.shutdown(collector)
+
+
+def test_local_ray_collects_from_two_workers(two_ray_workers):
+    run, collector, batches = two_ray_workers
+    seed, num_envs = run.cfg["seed"], run.cfg["env"]["num_envs"]
+    starts = {
+        k: common.make_env(run.cfg["env"], seed + k * num_envs).reset()["rocket"] for k in range(2)
+    }
+    assert len(collector.remote_collectors) == 2
+    seen = set()
+    for _ in range(8):
+        batch = next(batches)
+        assert batch.shape == (num_envs, 64 // num_envs)
+        seen |= {k for k, start in starts.items() if torch.equal(batch[:, 0]["rocket"], start)}
+    assert seen == {0, 1}
+
+
+def test_a_killed_ray_worker_fails_training_with_a_clear_message(local_ray, two_ray_workers):
+    _, collector, batches = two_ray_workers
+    next(batches)
+    local_ray.kill(collector.remote_collectors[0])
+    started = time.monotonic()
+    with pytest.raises(common.TrainingError, match="Ray collection failed: a worker died"):
+        for _ in range(1000):
+            next(batches)
+    assert time.monotonic() - started < 60.0
+
+
+def test_training_with_the_ray_backend_writes_an_evaluable_policy(local_ray, tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    argv = [
+        "train",
+        "rocket_discrete_dqn",
+        *_tiny("rocket_discrete_dqn"),
+        "collector.backend=ray",
+        "collector.num_workers=2",
+        "--out",
+        str(run_dir),
+    ]
+    assert cli.main(argv) == 0
+    capsys.readouterr()
+    policy = policies.resolve(str(run_dir / "policy.safetensors"), "rocket/discrete")
+    assert int(policy({"rocket": np.zeros(6), "pad": np.zeros(2)})) in range(4)
+
+
+# -- Devices. --------------------------------------------------------------------------------
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device on this machine")
+def test_training_runs_on_cuda_when_present(tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    argv = ["train", "rocket_discrete_dqn", *_tiny("rocket_discrete_dqn"), "device=cuda"]
+    assert cli.main([*argv, "--out", str(run_dir)]) == 0
+    capsys.readouterr()
+    assert (run_dir / "policy.safetensors").is_file()
