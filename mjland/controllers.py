@@ -15,7 +15,39 @@ import numpy as np
 _GRAVITY = 9.81  # (m/s^2)
 
 
-class VerticalLandingPID:
+class _DeckTrackingPID:
+    """What both quadrotor PIDs share: the vehicle's parameters and the deck's heave acceleration.
+
+    The acceleration is the heave rate differentiated step to step and low-passed, fed forward
+    so the vehicle moves with the deck. Privileged: mass and rotor limit read from the model.
+    """
+
+    _DECK_FILTER = 0.2  # (-) low-pass weight of the differentiated deck acceleration per step
+
+    def __init__(self) -> None:
+        self._mass, self._max_thrust, self._dt = 1.325, 13.0, 0.02
+        self.reset(None, 0)
+
+    def reset(self, env: Any, seed: int | None) -> None:
+        """Reads the vehicle's parameters from the env and clears the controller's state."""
+        if env is not None:
+            physics = env.physics
+            self._mass = float(physics.named.model.body_subtreemass["quadrotor"])
+            self._max_thrust = float(physics.named.model.actuator_ctrlrange["thrust_front_left"][1])
+            self._dt = float(env.control_timestep())
+        self._previous_deck_rate: float | None = None
+        self._deck_acceleration = 0.0
+
+    def _track_deck(self, deck_rate: float) -> float:
+        """Returns the filtered deck heave acceleration (m/s^2) after this step's heave rate."""
+        if self._previous_deck_rate is not None:
+            raw = (deck_rate - self._previous_deck_rate) / self._dt
+            self._deck_acceleration += self._DECK_FILTER * (raw - self._deck_acceleration)
+        self._previous_deck_rate = deck_rate
+        return self._deck_acceleration
+
+
+class VerticalLandingPID(_DeckTrackingPID):
     """Deck-tracking PID descent for ship_landing/vertical.
 
     Outer loop: a descent-rate schedule relative to the deck, fast high up and slowing to a
@@ -32,36 +64,18 @@ class VerticalLandingPID:
     _KP = 4.0  # (1/s) acceleration per m/s of velocity error
     _KI = 1.0  # (1/s^2)
     _KD = 0.05  # (-)
-    _DECK_FILTER = 0.2  # (-) low-pass weight of the differentiated deck acceleration per step
-
-    def __init__(self) -> None:
-        self._mass = 1.0
-        self._rotors = 4
-        self._max_thrust = 13.0
-        self._dt = 0.02
-        self.reset(None, 0)
+    _ROTORS = 4
 
     def reset(self, env: Any, seed: int | None) -> None:
         """Reads the vehicle's parameters from the env and clears the controller's state."""
-        if env is not None:
-            physics = env.physics
-            self._mass = float(physics.named.model.body_subtreemass["quadrotor"])
-            self._max_thrust = float(physics.named.model.actuator_ctrlrange["thrust_front_left"][1])
-            self._dt = float(env.control_timestep())
+        super().reset(env, seed)
         self._integral = 0.0
         self._previous_error: float | None = None
-        self._previous_deck_rate: float | None = None
-        self._deck_acceleration = 0.0
 
     def __call__(self, observation: dict) -> np.ndarray:
         height = max(float(observation["relative_height"][0]), 0.0)
         velocity = float(observation["relative_velocity"][0])
-        deck_rate = float(observation["deck_heave"][1])
-        if self._previous_deck_rate is not None:
-            raw = (deck_rate - self._previous_deck_rate) / self._dt
-            self._deck_acceleration += self._DECK_FILTER * (raw - self._deck_acceleration)
-        self._previous_deck_rate = deck_rate
-
+        deck_acceleration = self._track_deck(float(observation["deck_heave"][1]))
         target = -min(self._TOUCHDOWN_RATE + self._RATE_PER_METRE * height, self._MAX_RATE)
         error = target - velocity
         self._integral = float(np.clip(self._integral + error * self._dt, -2.0, 2.0))
@@ -71,13 +85,13 @@ class VerticalLandingPID:
         self._previous_error = error
         acceleration = (
             self._KP * error + self._KI * self._integral + self._KD * derivative
-        ) + self._deck_acceleration
-        thrust = self._mass * (_GRAVITY + acceleration) / self._rotors
+        ) + deck_acceleration
+        thrust = self._mass * (_GRAVITY + acceleration) / self._ROTORS
         collective = 2.0 * thrust / self._max_thrust - 1.0
         return np.array([np.clip(collective, -1.0, 1.0)])
 
 
-class FullLandingPID:
+class FullLandingPID(_DeckTrackingPID):
     """Cascaded PID landing for ship_landing/full, over the task's body-rate loop.
 
     Position -> velocity -> acceleration loops (with integrators that absorb the mean wind)
@@ -109,22 +123,11 @@ class FullLandingPID:
     _KP_YAW = 2.0  # (1/s)
     _MAX_TILT = np.radians(25.0)  # (rad)
     _MAX_RATES = np.array([3.0, 3.0, 1.5])  # (rad/s) the task's rate command at +-1
-    _DECK_FILTER = 0.2  # (-)
-
-    def __init__(self) -> None:
-        self._mass, self._max_thrust, self._dt = 1.325, 13.0, 0.02
-        self.reset(None, 0)
 
     def reset(self, env: Any, seed: int | None) -> None:
-        """Reads the vehicle's mass from the env and clears the integrators."""
-        if env is not None:
-            physics = env.physics
-            self._mass = float(physics.named.model.body_subtreemass["quadrotor"])
-            self._max_thrust = float(physics.named.model.actuator_ctrlrange["thrust_front_left"][1])
-            self._dt = float(env.control_timestep())
+        """Reads the vehicle's parameters from the env and clears the integrators."""
+        super().reset(env, seed)
         self._integral = np.zeros(3)
-        self._previous_deck_rate: float | None = None
-        self._deck_acceleration = 0.0
 
     def _vertical_target(self, clearance: float, offset: float, deck_tilt: float) -> float:
         descent = -min(self._TOUCHDOWN_RATE + self._RATE_PER_METRE * clearance, self._MAX_RATE)
@@ -139,11 +142,7 @@ class FullLandingPID:
         velocity = np.asarray(observation["relative_velocity"], float)
         roll, pitch, yaw = np.asarray(observation["attitude"], float)
         deck_roll, deck_pitch = np.asarray(observation["deck_attitude"], float)
-        deck_rate = float(observation["deck_heave"][1])
-        if self._previous_deck_rate is not None:
-            raw = (deck_rate - self._previous_deck_rate) / self._dt
-            self._deck_acceleration += self._DECK_FILTER * (raw - self._deck_acceleration)
-        self._previous_deck_rate = deck_rate
+        deck_acceleration = self._track_deck(float(observation["deck_heave"][1]))
 
         offset = float(np.hypot(position[0], position[1]))
         clearance = max(float(position[2]) - self._GEAR_DEPTH, 0.0)
@@ -156,7 +155,7 @@ class FullLandingPID:
         gains = np.array([self._KV_XY, self._KV_XY, self._KV_Z])
         integral_gains = np.array([self._KI_XY, self._KI_XY, self._KI_Z])
         acceleration = gains * error + integral_gains * self._integral
-        acceleration[2] += self._deck_acceleration
+        acceleration[2] += deck_acceleration
 
         # Thrust direction -> roll/pitch in the yaw-aligned frame (Z-Y-X Euler angles).
         force = self._mass * (acceleration + np.array([0.0, 0.0, _GRAVITY]))

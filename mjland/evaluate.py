@@ -12,7 +12,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -205,29 +204,20 @@ def format_table(report: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    fd, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-
-
 def write_report(report: Mapping[str, Any], path: str | os.PathLike) -> list[Path]:
     """Writes report.json, report.md and report.png (metric histograms, trajectories) beside it.
 
     Returns the paths written.
     """
+    from mjland.policies import atomic_write_text
+
     path = Path(path)
     if path.suffix != ".json":
         path = path / "report.json"
     path.parent.mkdir(parents=True, exist_ok=True)
-    _atomic_write_text(path, json.dumps(report, indent=2) + "\n")
+    atomic_write_text(path, json.dumps(report, indent=2) + "\n")
     markdown = path.with_suffix(".md")
-    _atomic_write_text(markdown, format_table(report) + "\n")
+    atomic_write_text(markdown, format_table(report) + "\n")
     plot = path.with_suffix(".png")
     plot_report(report, plot)
     return [path, markdown, plot]
