@@ -13,7 +13,7 @@ import importlib
 import json
 import os
 import tempfile
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -246,6 +246,16 @@ def _conv_torso(shape: list[int], cnn: Mapping[str, Any], activation: str) -> tu
     return torso, int(width.shape[-1])
 
 
+def _input_scale(scale: Any, shape: Sequence[int]) -> float | tuple[float, ...]:
+    """Returns an input's scale: one number, or one per element of a vector input."""
+    if isinstance(scale, int | float):
+        return float(scale)
+    values = tuple(float(v) for v in scale)
+    if len(shape) != 1 or len(values) != shape[0]:
+        raise PolicyError(f"an input of shape {list(shape)} cannot take {len(values)} scales")
+    return values
+
+
 @functools.cache
 def network_class() -> type:
     """Returns the Network module class (defined on first use: importing policies stays light)."""
@@ -258,7 +268,8 @@ def network_class() -> type:
         "strides"} or None, "hidden": [...], "activation": "relu", "head": "linear" |
         "dueling", "outputs": int}. Inputs of two or more dimensions are images (H, W) or
         (H, W, C), multiplied by `scale` (e.g. 1 / far clip) and fed to their own CNN; the
-        others are flattened, scaled and concatenated beside the CNN features. The dueling
+        others are flattened, scaled (a number, or one per element of a vector input) and
+        concatenated beside the CNN features. The dueling
         head is Q = V + A - mean(A) (the counter-drone paper's 'avg'). Any leading batch
         dimensions are kept; float64 inputs are cast to float32.
         """
@@ -267,7 +278,8 @@ def network_class() -> type:
             super().__init__()
             self.spec = dict(spec)
             self.inputs = [
-                (str(k), [int(d) for d in shape], float(s)) for k, shape, s in spec["inputs"]
+                (str(k), [int(d) for d in shape], _input_scale(s, shape))
+                for k, shape, s in spec["inputs"]
             ]
             activation = spec.get("activation", "relu")
             self.cnns = torch.nn.ModuleList()
@@ -298,7 +310,8 @@ def network_class() -> type:
             parts, cnns, lead = [], iter(self.cnns), None
             for tensor, (_, shape, scale) in zip(tensors, self.inputs, strict=True):
                 lead = tensor.shape[: tensor.dim() - len(shape)]
-                x = tensor.reshape(-1, *shape).float() * scale
+                x = tensor.reshape(-1, *shape).float()
+                x = x * (scale if isinstance(scale, float) else x.new_tensor(scale))
                 if len(shape) >= 2:
                     x = x.unsqueeze(1) if len(shape) == 2 else x.permute(0, 3, 1, 2)
                     parts.append(next(cnns)(x))
@@ -330,16 +343,40 @@ class NetworkPolicy:
     """
 
     def __init__(
-        self, network: Any, keys: list[str], action: Mapping[str, Any], name: str = "network"
+        self,
+        network: Any,
+        keys: list[str],
+        action: Mapping[str, Any],
+        name: str = "network",
+        control_timestep: float | None = None,
     ) -> None:
         import torch
 
         self._network, self._keys, self._action, self.name = network, list(keys), action, name
         self._separate = hasattr(network, "inputs")
         self._torch = torch
+        self.control_timestep = control_timestep
+        self._hold, self._calls, self._last = 1, 0, None
 
     def reset(self, env: Any, seed: int | None) -> None:
-        return None
+        """Starts an episode; a policy trained at a longer control step holds each action.
+
+        A network trained with `control_timestep` k times the env's acts on every k-th step and
+        repeats its action in between: the same physics as the training env, which ran k times
+        the physics steps per action (k must be a whole number).
+        """
+        self._calls, self._last = 0, None
+        self._hold = 1
+        if self.control_timestep is None:
+            return
+        env_timestep = float(env.control_timestep())
+        ratio = self.control_timestep / env_timestep
+        if ratio < 1.0 - 1e-6 or abs(ratio - round(ratio)) > 1e-6:
+            raise PolicyError(
+                f"{self.name} acts every {self.control_timestep:g} s, which is not a whole "
+                f"multiple of this env's {env_timestep:g} s control step"
+            )
+        self._hold = round(ratio)
 
     def values(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         """Returns the network's raw output for one observation."""
@@ -354,6 +391,15 @@ class NetworkPolicy:
         return output.cpu().numpy().astype(np.float64)
 
     def __call__(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        if self._last is not None and self._calls % self._hold:
+            self._calls += 1
+            return self._last
+        self._calls += 1
+        self._last = self.act(observation)
+        return self._last
+
+    def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Returns the greedy action for one observation (no holding)."""
         values = self.values(observation)
         if self._action["kind"] == "discrete":
             return np.array(int(np.argmax(values)))
@@ -370,7 +416,8 @@ class CheckpointPolicy(NetworkPolicy):
     (build_network: MLP, dueling head, CNN torsos fused with scalars) or the legacy
     {"sizes": [...], "activation": "relu"} MLP over the concatenated observation keys. A
     continuous network's output is squashed by tanh into [low, high]; a discrete one's argmax
-    is the action.
+    is the action. An optional "control_timestep" (s) is the step the network was trained at:
+    on an env with a shorter control step it holds each action (NetworkPolicy.reset).
     """
 
     def __init__(self, path: str | os.PathLike, task: str | None = None) -> None:
@@ -395,7 +442,7 @@ class CheckpointPolicy(NetworkPolicy):
         except (KeyError, TypeError, ValueError, RuntimeError) as error:
             raise PolicyError(f"corrupt checkpoint {path}: bad policy section ({error})") from None
         network.eval()
-        super().__init__(network, keys, spec["action"], name=str(path))
+        super().__init__(network, keys, spec["action"], str(path), spec.get("control_timestep"))
 
 
 # -- Resolution. -----------------------------------------------------------------------------

@@ -45,7 +45,7 @@ def test_tasks_lists_every_task_with_its_gymnasium_id(capsys):
         (["eval", "ship_landing/vertical", "--task-kwarg", "hs=tall"], "hs must be a number"),
         (["eval", "ship_landing/vertical", "--policy", "greedy"], "unknown policy 'greedy'"),
         (["eval", "ship_landing/vertical", "--policy", "no/such.safetensors"], "not found"),
-        (["eval", "ship_landing/vertical", "--policy", "pretrained"], "no pretrained policy"),
+        (["eval", "rocket/gimbal_3d", "--policy", "pretrained"], "no pretrained policy"),
         (["eval", "ship_landing/vertical", "--policy", "nosuchmodule:act"], "cannot import"),
         (["eval", "ship_landing/vertical", "--episodes", "0"], "episodes must be >= 1"),
         (["eval", "ship_landing/vertical", "--episodes", "many"], "invalid int value"),

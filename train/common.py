@@ -62,7 +62,14 @@ from torchrl.data import (
     TensorDictReplayBuffer,
 )
 from torchrl.data.replay_buffers.writers import TensorDictRoundRobinWriter
-from torchrl.envs import Compose, DoubleToFloat, InitTracker, RewardSum, TransformedEnv
+from torchrl.envs import (
+    Compose,
+    DoubleToFloat,
+    InitTracker,
+    RewardScaling,
+    RewardSum,
+    TransformedEnv,
+)
 
 from mjland import policies
 
@@ -111,6 +118,7 @@ COMMON: dict[str, dict[str, Field]] = {
         "num_envs": Field("int", "worlds per collector (one batched env; SerialEnv without)"),
         "task_kwargs": Field("dict", "task keyword arguments (reward, sea_state, ...)"),
         "environment_kwargs": Field("dict", "dm_control Environment arguments (time_limit)"),
+        "reward_scale": Field("float", "factor on the rewards learned from (logs: the task's)"),
     },
     "collector": {
         "backend": Field(
@@ -299,6 +307,7 @@ class Run:
     dir: Path
     device: torch.device
     resumed: dict[str, Any] | None = None  # {"tensors", "metadata"} of checkpoint.safetensors
+    started: float = dataclasses.field(default_factory=time.perf_counter)
 
     @property
     def task(self) -> str:
@@ -308,6 +317,12 @@ class Run:
     def frames(self) -> int:
         """Returns the frames already trained (0 for a new run)."""
         return int(self.resumed["metadata"]["frames"]) if self.resumed else 0
+
+    @property
+    def wall_s(self) -> float:
+        """Returns the wall-clock seconds trained so far, earlier sessions of a resume included."""
+        before = float(self.resumed["metadata"].get("wall_s", 0.0)) if self.resumed else 0.0
+        return before + time.perf_counter() - self.started
 
 
 def _device(name: str) -> torch.device:
@@ -405,13 +420,37 @@ def observation_specs(task: str) -> dict[str, Any]:
     return specs
 
 
-def network_inputs(task: str) -> list[list[Any]]:
-    """Returns [[key, shape, scale], ...] for a Network: images scaled by 1 / their maximum."""
+def network_inputs(task: str, scales: Mapping[str, float] | None = None) -> list[list[Any]]:
+    """Returns [[key, shape, scale], ...] for a Network: images scaled by 1 / their maximum.
+
+    `scales` (a recipe's network.input_scales) sets the factor of named keys, so that inputs
+    of metres and metres per second enter the network at order one; the factors are part of
+    the network spec, so the shipped policy applies them too.
+    """
+    specs = observation_specs(task)
+    unknown = sorted(set(scales or {}) - set(specs))
+    if unknown:
+        raise RecipeError(
+            f"network.input_scales names {', '.join(unknown)}, not observations of {task} "
+            f"({', '.join(specs)})"
+        )
     inputs = []
-    for key, spec in observation_specs(task).items():
+    for key, spec in specs.items():
         scale = 1.0
         if len(spec.shape) >= 2 and hasattr(spec, "maximum"):
             scale = 1.0 / float(np.max(spec.maximum))
+        scale = (scales or {}).get(key, scale)
+        if isinstance(scale, list):
+            if len(spec.shape) != 1 or len(scale) != spec.shape[0]:
+                raise RecipeError(
+                    f"network.input_scales.{key} has {len(scale)} factors; {key} has shape "
+                    f"{list(spec.shape)} (give one number, or one per element of a vector)"
+                )
+            scale = [float(v) for v in scale]
+        elif isinstance(scale, int | float) and not isinstance(scale, bool):
+            scale = float(scale)
+        else:
+            raise RecipeError(f"network.input_scales.{key} must be a number or a list of them")
         inputs.append([key, list(spec.shape), scale])
     return inputs
 
@@ -420,7 +459,8 @@ def make_env(env_cfg: Mapping[str, Any], seed: int, device: str = "cpu") -> Tran
     """Returns the training env of a recipe's env section: world i seeded `seed + i`.
 
     The batched env where the task has one (else SerialEnv), with float64 keys cast to float32,
-    an InitTracker (OU noise resets on it) and a RewardSum (episode returns for the logs).
+    an InitTracker (OU noise resets on it), a RewardSum (episode returns for the logs) and, when
+    env.reward_scale is not 1, the rewards scaled for learning.
     """
     import mjland
 
@@ -434,7 +474,10 @@ def make_env(env_cfg: Mapping[str, Any], seed: int, device: str = "cpu") -> Tran
         environment_kwargs=env_cfg["environment_kwargs"],
         device=device,
     )
-    return TransformedEnv(base, Compose(DoubleToFloat(), InitTracker(), RewardSum()))
+    transforms = [DoubleToFloat(), InitTracker(), RewardSum()]  # RewardSum: the task's returns
+    if env_cfg["reward_scale"] != 1.0:
+        transforms.append(RewardScaling(loc=0.0, scale=env_cfg["reward_scale"]))
+    return TransformedEnv(base, Compose(*transforms))
 
 
 def env_factory(run: Run, seed: int) -> Callable[[], TransformedEnv]:
@@ -447,6 +490,73 @@ def transition_keys(task: str) -> list[Any]:
     observation = list(observation_specs(task))
     flags = ["reward", "done", "terminated", "truncated"]
     return [*observation, "action", *(("next", k) for k in [*observation, *flags])]
+
+
+_DEMO_SEED_OFFSET = 2**29  # (-) demonstration episodes use seed + 2**29 + i: still >= 2**30
+
+
+def record_baseline(
+    run: Run,
+    episodes: int,
+    keys: list[str],
+    encode: Callable[[list[Any]], torch.Tensor],
+) -> list[TensorDict]:
+    """Returns one TensorDict [steps] per episode of the task's baseline controller (demo = True).
+
+    Episode i runs the dm_control env of the recipe (task kwargs and control step) with
+    random = seed + 2**29 + i; observations are float32 like the training env's; `encode`
+    turns the episode's actions into the env's action tensor (one-hot, or float).
+    """
+    from mjland import controllers, tasks
+
+    domain, name = tasks.split_name(run.task)
+    baseline = controllers.BASELINES.get((domain, name))
+    if baseline is None:
+        raise RecipeError(f"demonstrations need a baseline controller; {run.task} has none")
+    recorded = []
+    for episode in range(episodes):
+        seed = run.cfg["seed"] + _DEMO_SEED_OFFSET + episode
+        kwargs = {**run.cfg["env"]["task_kwargs"], "random": seed}
+        env = tasks.load(domain, name, kwargs, run.cfg["env"]["environment_kwargs"] or None)
+        policy = baseline()
+        time_step = env.reset()
+        policy.reset(env, seed)
+        rows: dict[str, list[Any]] = {"obs": [], "action": [], "next": [], "reward": [], "end": []}
+        while not time_step.last():
+            action = policy(time_step.observation)
+            next_step = env.step(action)
+            rows["obs"].append(time_step.observation)
+            rows["action"].append(action)
+            rows["next"].append(next_step.observation)
+            rows["reward"].append(float(next_step.reward or 0.0) * run.cfg["env"]["reward_scale"])
+            terminated = next_step.last() and next_step.discount == 0.0
+            rows["end"].append((next_step.last(), terminated))
+            time_step = next_step
+        env.physics.free()
+        steps = len(rows["action"])
+
+        def stack(observations: list[Any], key: str) -> torch.Tensor:
+            return torch.as_tensor(np.stack([o[key] for o in observations]), dtype=torch.float32)
+
+        ends = torch.tensor(rows["end"], dtype=torch.bool)
+        recorded.append(
+            TensorDict(
+                {
+                    **{key: stack(rows["obs"], key) for key in keys},
+                    "action": encode(rows["action"]),
+                    "demo": torch.ones(steps, 1, dtype=torch.bool),
+                    "next": {
+                        **{key: stack(rows["next"], key) for key in keys},
+                        "reward": torch.tensor(rows["reward"], dtype=torch.float32)[:, None],
+                        "done": ends[:, :1],
+                        "terminated": ends[:, 1:],
+                        "truncated": ends[:, :1] & ~ends[:, 1:],
+                    },
+                },
+                batch_size=[steps],
+            )
+        )
+    return recorded
 
 
 # -- Collectors. -----------------------------------------------------------------------------
@@ -867,19 +977,23 @@ def evaluate_policy(run: Run, policy: Any) -> dict[str, Any]:
 
     cfg = run.cfg["eval"]
     task_kwargs = {**run.cfg["env"]["task_kwargs"], **cfg["task_kwargs"]}
+    # On the task's own control step, as users evaluate: a policy trained at a longer one holds
+    # its actions (policies.NetworkPolicy), which repeats the training env's physics exactly.
+    environment_kwargs = dict(run.cfg["env"]["environment_kwargs"] or {})
+    environment_kwargs.pop("control_timestep", None)
     return evaluate.evaluate(
         run.task,
         policy,
         episodes=cfg["episodes"],
         seed=cfg["seed"],
         task_kwargs=task_kwargs,
-        environment_kwargs=run.cfg["env"]["environment_kwargs"] or None,
+        environment_kwargs=environment_kwargs or None,
     )
 
 
-def evaluation_scalars(report: Mapping[str, Any]) -> dict[str, float]:
-    """Returns the scalars logged of an evaluation report."""
-    values = {"eval/success_rate": report["success_rate"]}
+def evaluation_scalars(report: Mapping[str, Any], run: Run) -> dict[str, float]:
+    """Returns the scalars logged of an evaluation report, with the run's wall clock so far."""
+    values = {"eval/success_rate": report["success_rate"], "eval/wall_s": run.wall_s}
     mean_return = report["metrics"].get("return", {}).get("mean")
     if mean_return is not None:
         values["eval/return"] = mean_return
@@ -908,11 +1022,21 @@ def set_rng_states(states: Mapping[str, Any]) -> None:
 
 def policy_metadata(run: Run, network_spec: Mapping[str, Any], action: Mapping[str, Any]) -> dict:
     """Returns the metadata["policy"] section CheckpointPolicy rebuilds the policy from."""
-    return {
+    section = {
         "observation_keys": [entry[0] for entry in network_spec["inputs"]],
         "network": dict(network_spec),
         "action": dict(action),
     }
+    timestep = training_timestep(run)
+    if timestep is not None:
+        section["control_timestep"] = timestep
+    return section
+
+
+def training_timestep(run: Run) -> float | None:
+    """Returns the control step a recipe trains at when it overrides the task's, else None."""
+    timestep = (run.cfg["env"]["environment_kwargs"] or {}).get("control_timestep")
+    return None if timestep is None else float(timestep)
 
 
 def run_metadata(run: Run, frames: int) -> dict[str, Any]:
@@ -928,7 +1052,28 @@ def run_metadata(run: Run, frames: int) -> dict[str, Any]:
         "seed": run.cfg["seed"],
         "versions": evaluate.versions(),
         "task_hash": tasks.task_hash(domain, name),
+        "wall_s": run.wall_s,
+        "machine": machine(),
     }
+
+
+def machine() -> str:
+    """Returns a one-line description of this machine: CPU model, cores and GPU if any."""
+    import os
+    import platform
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    text = f"{cpu}, {os.cpu_count()} cores, {platform.system()}"
+    if torch.cuda.is_available():
+        text += f", {torch.cuda.get_device_name(0)}"
+    return text
 
 
 def save_training(
@@ -976,6 +1121,35 @@ def save_training(
     policy_only = run_metadata(run, frames)
     policy_only["policy"] = policy_section
     policies.save_checkpoint(run.dir / "policy.safetensors", policy_tensors, policy_only)
+
+
+def keep_best(
+    run: Run,
+    frames: int,
+    network: torch.nn.Module,
+    policy_section: Mapping[str, Any],
+    report: Mapping[str, Any],
+) -> bool:
+    """Writes best_policy.safetensors when an evaluation is at least the best one so far.
+
+    Judged on the recipe's evaluation seeds (never a card's episodes); the later of equal
+    evaluations wins. Returns whether it was written.
+    """
+    path = run.dir / "best_policy.safetensors"
+    if path.is_file():
+        _, metadata = policies.load_checkpoint(path)
+        if report["success_rate"] < metadata["evaluation"]["success_rate"]:
+            return False
+    tensors = {f"policy.{k}": v.detach().clone() for k, v in network.state_dict().items()}
+    metadata = run_metadata(run, frames)
+    metadata["policy"] = dict(policy_section)
+    metadata["evaluation"] = {
+        "success_rate": report["success_rate"],
+        "episodes": report["episodes"],
+        "seed": report["seed"],
+    }
+    policies.save_checkpoint(path, tensors, metadata)
+    return True
 
 
 def restore_training(

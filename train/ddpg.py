@@ -7,6 +7,13 @@ A deterministic actor (MLP, tanh-squashed into the action bounds) and a Q critic
 target) after every update); exploration adds Ornstein-Uhlenbeck (`exploration.noise=ou`,
 reset at each episode start through InitTracker) or Gaussian noise, annealed from `sigma` to
 `sigma_end`. TD targets bootstrap unless `terminated`.
+
+Demonstrations (`demonstrations.episodes`, DDPGfD: Vecerik et al. 2017): episodes of the task's
+baseline controller recorded into the replay buffer before training and never overwritten;
+with `bc_weight` the actor's loss adds that weight times the behaviour-cloning error on the
+demonstrated transitions where the critic rates the demonstrated action above the actor's
+(the Q filter of Nair et al. 2018), so the actor leaves the demonstrations where it does
+better.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "actor_hidden": Field("hidden", "actor hidden layer sizes (or a preset V1-V4)"),
         "critic_hidden": Field("hidden", "critic hidden layer sizes (or a preset V1-V4)"),
         "activation": Field("str", "hidden activation", ("relu", "tanh", "elu")),
+        "input_scales": Field("dict", "factor per observation key, e.g. {position: 0.1}"),
     },
     "exploration": {
         "noise": Field("str", "exploration noise", ("ou", "gaussian")),
@@ -48,6 +56,10 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "tau": Field("float", "soft target update rate"),
         "loss_function": Field("str", "critic loss", ("l2", "smooth_l1")),
     },
+    "demonstrations": {
+        "episodes": Field("int", "baseline episodes kept in the buffer for good (0: none)"),
+        "bc_weight": Field("float", "Q-filtered behaviour cloning on them (0: off)"),
+    },
     "optim": {
         "actor_lr": Field("float", "actor Adam learning rate"),
         "critic_lr": Field("float", "critic Adam learning rate"),
@@ -58,7 +70,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
 def network_specs(run: common.Run, action_size: int) -> tuple[dict, dict]:
     """Returns the (actor, critic) network specs for mjland.policies.build_network."""
     cfg = run.cfg["network"]
-    inputs = common.network_inputs(run.task)
+    inputs = common.network_inputs(run.task, cfg["input_scales"])
     actor = {
         "inputs": inputs,
         "hidden": common.hidden_sizes(cfg["actor_hidden"]),
@@ -97,6 +109,31 @@ def make_exploration(run: common.Run, action_spec: Any) -> torch.nn.Module:
         annealing_num_steps=steps,
         safe=True,
     )
+
+
+def behaviour_cloning(
+    actor: TensorDictSequential,
+    critic: ValueOperator,
+    sample: TensorDictBase,
+    keys: list[str],
+) -> torch.Tensor:
+    """Returns the Q-filtered behaviour-cloning loss of a sample (0 without demonstrations).
+
+    Mean over the sample's demonstrated transitions of |pi(s) - a_E|^2 where Q(s, a_E) >
+    Q(s, pi(s)); gradients reach the actor only.
+    """
+    demo = sample["demo"].reshape(-1)
+    if not demo.any():
+        return sample["action"].new_zeros(())
+    states = sample.select(*keys)[demo]
+    expert = sample["action"][demo]
+    action = actor(states.clone())["action"]
+    with torch.no_grad():
+        q_expert = critic(states.clone().set("action", expert))["state_action_value"]
+        q_actor = critic(states.clone().set("action", action.detach()))["state_action_value"]
+        better = (q_expert > q_actor).reshape(-1).to(action.dtype)
+    error = (action - expert).pow(2).sum(dim=-1)
+    return (better * error).sum() / demo.sum()
 
 
 def main(run: common.Run) -> dict[str, Any]:
@@ -148,13 +185,21 @@ def main(run: common.Run) -> dict[str, Any]:
     action = {"kind": "continuous", "low": low.tolist(), "high": high.tolist()}
     policy_section = common.policy_metadata(run, actor_spec, action)
 
+    bc_weight = cfg["demonstrations"]["bc_weight"]
+
     def update(sample: TensorDictBase) -> dict[str, float]:
         sample = sample.to(device)
         out = loss(sample)
+        total = out["loss_value"] + out["loss_actor"]
+        parts = {}
+        if bc_weight > 0 and buffer.writer.protected:
+            cloning = behaviour_cloning(actor, critic, sample, keys)
+            total = total + bc_weight * cloning
+            parts["train/loss_bc"] = float(cloning.detach())
         # The actor's loss sees the critic through detached weights: one backward serves both.
         for optimizer in optimizers.values():
             optimizer.zero_grad()
-        (out["loss_value"] + out["loss_actor"]).backward()
+        total.backward()
         common.clip_gradients(critic_params, cfg["optim"]["grad_clip"])
         common.clip_gradients(actor_params, cfg["optim"]["grad_clip"])
         for optimizer in optimizers.values():
@@ -163,10 +208,27 @@ def main(run: common.Run) -> dict[str, Any]:
         common.update_priorities(buffer, sample, sample["td_error"].sqrt(), 0.0)
         logger.updates += 1
         value, actor_loss = float(out["loss_value"].detach()), float(out["loss_actor"].detach())
-        return {"train/loss": value, "train/loss_actor": actor_loss}
+        return {"train/loss": value, "train/loss_actor": actor_loss, **parts}
+
+    if cfg["demonstrations"]["episodes"] and buffer.writer.protected == 0:
+        dtype = action_spec.dtype
+
+        def as_actions(actions: list[Any]) -> torch.Tensor:
+            return torch.as_tensor(np.stack([np.ravel(a) for a in actions]), dtype=dtype)
+
+        demos = common.record_baseline(run, cfg["demonstrations"]["episodes"], keys, as_actions)
+        demos = torch.cat(demos)
+        buffer.extend(demos.select(*common.transition_keys(run.task), "demo"))
+        buffer.writer.protected = len(demos)
 
     def greedy_policy() -> policies.NetworkPolicy:
-        return policies.NetworkPolicy(copy.deepcopy(actor_network).cpu().eval(), keys, action)
+        return policies.NetworkPolicy(
+            copy.deepcopy(actor_network).cpu().eval(),
+            keys,
+            action,
+            "network",
+            common.training_timestep(run),
+        )
 
     def checkpoint(at: int) -> None:
         common.save_training(
@@ -187,7 +249,9 @@ def main(run: common.Run) -> dict[str, Any]:
         for batch in common.batches(collector, cfg["collector"]["timeout_s"]):
             previous, frames = frames, frames + batch.numel()
             logger.log(logger.episodes(batch), frames)
-            buffer.extend(batch.select(*keep).reshape(-1))
+            data = batch.select(*keep).reshape(-1)
+            data["demo"] = torch.zeros(data.shape[0], 1, dtype=torch.bool)
+            buffer.extend(data)
             exploration.step(batch.numel())
             if frames >= warmup and len(buffer) >= cfg["replay_buffer"]["batch_size"]:
                 for _ in range(cfg["optim"]["updates_per_batch"]):
@@ -196,7 +260,8 @@ def main(run: common.Run) -> dict[str, Any]:
             logger.log(parts, frames)
             if common.due(frames, previous, cfg["eval"]["interval"]):
                 report, evaluated_at = common.evaluate_policy(run, greedy_policy()), frames
-                logger.log(common.evaluation_scalars(report), frames)
+                logger.log(common.evaluation_scalars(report, run), frames)
+                common.keep_best(run, frames, actor_network, policy_section, report)
             if common.due(frames, previous, cfg["logger"]["checkpoint_interval"]):
                 checkpoint(frames)
             logger.progress(frames, frames - previous, {"loss": parts.get("train/loss", np.nan)})
@@ -208,7 +273,8 @@ def main(run: common.Run) -> dict[str, Any]:
     rates = logger.rates(frames)  # collection + updates, before the final evaluation
     if evaluated_at != frames:
         report = common.evaluate_policy(run, greedy_policy())
-        logger.log(common.evaluation_scalars(report), frames)
+        logger.log(common.evaluation_scalars(report, run), frames)
+        common.keep_best(run, frames, actor_network, policy_section, report)
     logger.log(rates, frames)
     checkpoint(frames)
     logger.close()

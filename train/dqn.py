@@ -41,6 +41,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
     "network": {
         "hidden": Field("hidden", "hidden layer sizes, or a preset V1-V4 (the rocket paper)"),
         "activation": Field("str", "hidden activation", ("relu", "tanh", "elu")),
+        "input_scales": Field("dict", "factor per observation key, e.g. {position: 0.1}"),
         "dueling": Field("bool", "dueling head: Q = V + A - mean(A)"),
         "cnn_channels": Field("ints", "images: channels of each convolution"),
         "cnn_kernels": Field("ints", "images: kernel size of each convolution"),
@@ -72,7 +73,6 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "priority_bonus": Field("float", "priority added to demonstration transitions"),
     },
 }
-_DEMO_SEED_OFFSET = 2**29  # (-) demonstration episodes use seed + 2**29 + i: still >= 2**30
 
 
 # -- Networks and policy. --------------------------------------------------------------------
@@ -82,7 +82,7 @@ def network_spec(run: common.Run, num_actions: int) -> dict[str, Any]:
     """Returns the Q network's spec (mjland.policies.build_network) for a run."""
     cfg = run.cfg["network"]
     return {
-        "inputs": common.network_inputs(run.task),
+        "inputs": common.network_inputs(run.task, cfg["input_scales"]),
         "cnn": {
             "channels": cfg["cnn_channels"],
             "kernels": cfg["cnn_kernels"],
@@ -211,61 +211,17 @@ def collect_demonstrations(
 ) -> TensorDict:
     """Returns baseline-controller transitions in the training env's layout (demo = True).
 
-    Episode i runs the dm_control env with random = seed + 2**29 + i; actions become one-hot
-    like the env's; observations float32 like the training env's.
+    common.record_baseline's episodes, actions one-hot like the env's, with n-step targets.
     """
-    from mjland import controllers, tasks
-
-    domain, name = tasks.split_name(run.task)
-    baseline = controllers.BASELINES.get((domain, name))
-    if baseline is None:
-        raise common.RecipeError(f"dqfd needs a baseline controller; {run.task} has none")
     num_actions = action_spec.shape[-1]
     gamma, n = run.cfg["loss"]["gamma"], run.cfg["loss"]["n_steps"]
-    recorded = []
-    for episode in range(episodes):
-        seed = run.cfg["seed"] + _DEMO_SEED_OFFSET + episode
-        kwargs = {**run.cfg["env"]["task_kwargs"], "random": seed}
-        env = tasks.load(domain, name, kwargs, run.cfg["env"]["environment_kwargs"] or None)
-        policy = baseline()
-        time_step = env.reset()
-        policy.reset(env, seed)
-        rows: dict[str, list[Any]] = {"obs": [], "action": [], "next": [], "reward": [], "end": []}
-        while not time_step.last():
-            action = int(policy(time_step.observation))
-            next_step = env.step(action)
-            rows["obs"].append(time_step.observation)
-            rows["action"].append(action)
-            rows["next"].append(next_step.observation)
-            rows["reward"].append(float(next_step.reward or 0.0))
-            terminated = next_step.last() and next_step.discount == 0.0
-            rows["end"].append((next_step.last(), terminated))
-            time_step = next_step
-        env.physics.free()
-        steps = len(rows["action"])
 
-        def stack(observations: list[Any], key: str) -> torch.Tensor:
-            return torch.as_tensor(np.stack([o[key] for o in observations]), dtype=torch.float32)
+    def one_hot(actions: list[Any]) -> torch.Tensor:
+        indices = torch.tensor([int(a) for a in actions])
+        return torch.nn.functional.one_hot(indices, num_actions).to(action_spec.dtype)
 
-        ends = torch.tensor(rows["end"], dtype=torch.bool)
-        actions = torch.nn.functional.one_hot(torch.tensor(rows["action"]), num_actions)
-        data = TensorDict(
-            {
-                **{key: stack(rows["obs"], key) for key in keys},
-                "action": actions.to(action_spec.dtype),
-                "demo": torch.ones(steps, 1, dtype=torch.bool),
-                "next": {
-                    **{key: stack(rows["next"], key) for key in keys},
-                    "reward": torch.tensor(rows["reward"], dtype=torch.float32)[:, None],
-                    "done": ends[:, :1],
-                    "terminated": ends[:, 1:],
-                    "truncated": ends[:, :1] & ~ends[:, 1:],
-                },
-            },
-            batch_size=[steps],
-        )
-        recorded.append(add_nstep(data, keys, gamma, n))
-    return torch.cat(recorded)
+    recorded = common.record_baseline(run, episodes, keys, one_hot)
+    return torch.cat([add_nstep(data, keys, gamma, n) for data in recorded])
 
 
 # -- Training. -------------------------------------------------------------------------------
@@ -387,7 +343,13 @@ def main(run: common.Run) -> dict[str, Any]:
         extra["pretrained"] = True
 
     def greedy_policy() -> policies.NetworkPolicy:
-        return policies.NetworkPolicy(copy.deepcopy(network).cpu().eval(), keys, action)
+        return policies.NetworkPolicy(
+            copy.deepcopy(network).cpu().eval(),
+            keys,
+            action,
+            "network",
+            common.training_timestep(run),
+        )
 
     def checkpoint(at: int) -> None:
         common.save_training(run, at, modules, optimizers, (network, policy_section), buffer, extra)
@@ -414,7 +376,8 @@ def main(run: common.Run) -> dict[str, Any]:
             logger.log({**parts, "train/epsilon": float(greedy.eps)}, frames)
             if common.due(frames, previous, cfg["eval"]["interval"]):
                 report, evaluated_at = common.evaluate_policy(run, greedy_policy()), frames
-                logger.log(common.evaluation_scalars(report), frames)
+                logger.log(common.evaluation_scalars(report, run), frames)
+                common.keep_best(run, frames, network, policy_section, report)
             if common.due(frames, previous, cfg["logger"]["checkpoint_interval"]):
                 checkpoint(frames)
             logger.progress(frames, frames - previous, {"loss": parts.get("train/loss", np.nan)})
@@ -426,7 +389,8 @@ def main(run: common.Run) -> dict[str, Any]:
     rates = logger.rates(frames)  # collection + updates, before the final evaluation
     if evaluated_at != frames:
         report = common.evaluate_policy(run, greedy_policy())
-        logger.log(common.evaluation_scalars(report), frames)
+        logger.log(common.evaluation_scalars(report, run), frames)
+        common.keep_best(run, frames, network, policy_section, report)
     logger.log(rates, frames)
     checkpoint(frames)
     logger.close()

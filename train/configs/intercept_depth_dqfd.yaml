@@ -9,16 +9,17 @@ device: auto                # cuda when present
 
 env:
   task: intercept/depth
-  num_envs: 2               # SerialEnv until intercept has a batched implementation
+  num_envs: 16              # worlds in one mujoco.batch
   task_kwargs: {}
   environment_kwargs: {}
+  reward_scale: 1.0         # rewards learned from x this (logs keep the task's)
 
 collector:
   backend: local            # local | ray
   num_workers: 1            # ray: actors, each with its own env
   ray_address: null         # ray: null starts Ray here; "auto" or HOST:6379 joins a cluster
-  frames_per_batch: 40      # 20 steps per world: n-step windows end at batch ends
-  total_frames: 75000
+  frames_per_batch: 320     # 20 steps per world: n-step windows end at batch ends
+  total_frames: 40000
   init_random_frames: 200   # paper: warm-up 180
   timeout_s: 300.0
 
@@ -34,6 +35,7 @@ replay_buffer:
 network:
   hidden: [512]             # after the CNN, fused with the scalars
   activation: relu
+  input_scales: {}          # factor per observation key (order-one inputs)
   dueling: true
   cnn_channels: [32, 64, 64]  # only for image observations
   cnn_kernels: [8, 4, 3]
@@ -57,7 +59,7 @@ optim:
   lr: 2.5e-4
   weight_decay: 0.0
   grad_clip: 10.0
-  updates_per_batch: 40     # one update per frame
+  updates_per_batch: 20     # one update per 16 frames (a CNN update costs ~0.2 s on a CPU core)
 
 dqfd:
   enabled: true
@@ -75,7 +77,7 @@ logger:
   checkpoint_interval: 5000
 
 eval:
-  interval: 15000
+  interval: 10000
   episodes: 20
   seed: 0
   task_kwargs: {}

@@ -8,9 +8,10 @@ device: auto                # cuda when present
 
 env:
   task: intercept/state
-  num_envs: 4               # SerialEnv until intercept has a batched implementation
+  num_envs: 16              # worlds in one mujoco.batch
   task_kwargs: {}
   environment_kwargs: {}
+  reward_scale: 1.0         # rewards learned from x this (logs keep the task's)
 
 collector:
   backend: local            # local | ray
@@ -33,6 +34,7 @@ replay_buffer:
 network:
   hidden: [256, 256]        # or a preset V1-V4
   activation: relu
+  input_scales: {}          # factor per observation key (order-one inputs)
   dueling: false
   cnn_channels: [32, 64, 64]  # only for image observations
   cnn_kernels: [8, 4, 3]

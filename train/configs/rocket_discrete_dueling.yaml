@@ -13,6 +13,7 @@ env:
   num_envs: 16              # worlds in one mujoco.batch
   task_kwargs: {reward: shaped}
   environment_kwargs: {}
+  reward_scale: 1.0         # rewards learned from x this (logs keep the task's)
 
 collector:
   backend: local            # local | ray
@@ -35,6 +36,7 @@ replay_buffer:
 network:
   hidden: V4                # V1 | V2 | V3 | V4 | [sizes...]
   activation: relu
+  input_scales: {}          # factor per observation key (order-one inputs)
   dueling: true
   cnn_channels: [32, 64, 64]  # only for image observations
   cnn_kernels: [8, 4, 3]

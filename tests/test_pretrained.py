@@ -1,0 +1,74 @@
+"""The shipped policies: each loads by `--policy pretrained`, its card is complete and matches
+today's task (task hash), and the card's first episodes replay with the same outcomes.
+
+The full reproduction is the card's own command (`mjland eval TASK --policy pretrained
+--episodes 100 --seed 7`, minutes per task); here three episodes per policy keep the suite fast
+while a change to the task, the policy loading or the action hold would show in an outcome.
+"""
+
+import json
+
+import pytest
+
+import mjland
+from mjland import evaluate, policies, tasks
+from mjland.train import ship
+
+CARDS = sorted(ship.PRETRAINED.glob("*.json"))
+_REPLAYED = 3  # (episodes) per shipped policy
+
+_CARD_KEYS = {
+    "task",
+    "recipe",
+    "frames",
+    "training_seeds",
+    "shipped_seed",
+    "wall_clock_s",
+    "machine",
+    "versions",
+    "task_hash",
+    "evaluation",
+    "target",
+    "met",
+}
+
+
+def _card(path):
+    return json.loads(path.read_text())
+
+
+def test_a_policy_is_shipped():
+    assert CARDS, "no pretrained policy in train/pretrained"
+
+
+@pytest.mark.parametrize("path", CARDS, ids=[p.stem for p in CARDS])
+def test_card_is_complete_and_matches_the_task(path):
+    card = _card(path)
+    assert set(card) >= _CARD_KEYS, _CARD_KEYS - set(card)
+    domain, name = tasks.split_name(card["task"])
+    assert (domain, name) in mjland.ALL_TASKS
+    assert path.stem == card["task"].replace("/", "_")
+    assert card["task_hash"] == tasks.task_hash(domain, name), "task changed since training"
+    evaluation = card["evaluation"]
+    low, high = evaluation["policy"]["success_ci95"]
+    assert low <= evaluation["policy"]["success_rate"] <= high
+    assert len(evaluation["per_episode_success"]) == evaluation["episodes"]
+    successes = evaluation["per_episode_success"].count("1")
+    assert successes == round(evaluation["policy"]["success_rate"] * evaluation["episodes"])
+    assert card["shipped_seed"] in card["training_seeds"]
+    assert all(seed >= 2**30 for seed in card["training_seeds"])
+    assert len(evaluation["seeds"]) == len(card["training_seeds"])
+    results = ship.RESULTS / path.stem
+    assert (results / "learning_curve.png").is_file()
+    assert len(list(results.glob("*.csv"))) >= len(card["training_seeds"])
+
+
+@pytest.mark.parametrize("path", CARDS, ids=[p.stem for p in CARDS])
+def test_card_episodes_replay(path):
+    card = _card(path)
+    policy = policies.resolve("pretrained", card["task"])
+    assert isinstance(policy, policies.CheckpointPolicy)
+    evaluation = card["evaluation"]
+    report = evaluate.evaluate(card["task"], policy, episodes=_REPLAYED, seed=evaluation["seed"])
+    replayed = "".join("1" if row["success"] else "0" for row in report["per_episode"])
+    assert replayed == evaluation["per_episode_success"][:_REPLAYED]
