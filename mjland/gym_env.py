@@ -38,7 +38,10 @@ class MjlandEnv(gymnasium.Env):
 
     Observations are a Dict space with the task's keys; `terminated` means a true terminal
     (landed, crashed, ...), `truncated` the time limit. The final step's info carries
-    `outcome` (the task's outcome dict) and `is_success`.
+    `outcome` (the task's outcome dict) and `is_success`. `time_limit` and `control_timestep`
+    (s) go to the dm_control Environment; a longer control step (a whole multiple of the
+    task's) runs more physics steps per action, as training recipes do with
+    `env.environment_kwargs`.
     """
 
     metadata = {"render_modes": ["rgb_array", "depth_array"], "render_fps": 50}
@@ -52,6 +55,7 @@ class MjlandEnv(gymnasium.Env):
         width: int = 640,
         height: int = 480,
         time_limit: float | None = None,
+        control_timestep: float | None = None,
         **task_kwargs: Any,
     ) -> None:
         from mjland import tasks
@@ -59,7 +63,8 @@ class MjlandEnv(gymnasium.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             modes = ", ".join(self.metadata["render_modes"])
             raise ValueError(f"unknown render_mode {render_mode!r}; known: {modes}")
-        environment_kwargs = {} if time_limit is None else {"time_limit": time_limit}
+        given = {"time_limit": time_limit, "control_timestep": control_timestep}
+        environment_kwargs = {k: v for k, v in given.items() if v is not None}
         self._env = tasks.load(domain, task, task_kwargs, environment_kwargs)
         self.observation_space = spaces.Dict(
             {name: _space(spec) for name, spec in self._env.observation_spec().items()}

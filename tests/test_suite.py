@@ -219,6 +219,21 @@ def test_gymnasium_final_info_carries_outcome_and_is_success(name):
 
 
 @pytest.mark.parametrize("name", TASK_IDS)
+def test_gymnasium_control_timestep_holds_each_action_longer(name):
+    identifier = gym_id(*name.split("/"))
+    step = gymnasium.make(identifier).unwrapped.dm_env.control_timestep()
+    env = gymnasium.make(identifier, control_timestep=2 * step)
+    env.reset(seed=0)
+    physics = env.unwrapped.dm_env.physics
+    started = physics.data.time
+    space = env.action_space  # a calm action: no terminal inside the first step
+    env.step(0 if isinstance(space, gymnasium.spaces.Discrete) else (space.low + space.high) / 2)
+    assert physics.data.time - started == pytest.approx(2 * step)
+    assert env.metadata["render_fps"] == round(0.5 / step)
+    env.close()
+
+
+@pytest.mark.parametrize("name", TASK_IDS)
 def test_torchrl_env_passes_check_env_specs(name):
     from torchrl.envs.utils import check_env_specs
 
