@@ -17,6 +17,11 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/mjland eval ship_landing/vertical --policy pid --episodes 20 --seed 7 \
 		--out renders/demo/ship_landing_vertical_pid.json
+	$(BIN)/mjland eval ship_landing/vertical --policy pretrained --episodes 20 --seed 7 \
+		--out renders/demo/ship_landing_vertical_pretrained.json
+	$(BIN)/mjland render ship_landing/vertical --policy pretrained --seed 7 \
+		--task-kwarg sea_state=5 --out renders/ship_landing_vertical_pretrained.mp4 \
+		--still renders/ship_landing_vertical_pretrained.png
 	$(BIN)/mjland render ship_landing/vertical --policy pid --seed 7 \
 		--task-kwarg sea_state=5 --depth --out renders/ship_landing_vertical.mp4 \
 		--still renders/ship_landing_vertical.png

@@ -193,3 +193,46 @@ def test_state_trees_round_trip_through_tensors_and_json():
     assert restored["step"] == 3 and restored["rng"][0] == "MT19937"
     torch.testing.assert_close(restored[0]["exp_avg"], torch.ones(2))
     np.testing.assert_array_equal(restored["rng"][1], np.arange(3))
+
+
+def _constant_network(values):
+    import torch
+
+    class Constant(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.calls = 0
+
+        def forward(self, x):
+            self.calls += 1
+            return torch.tensor(values, dtype=torch.float32)
+
+    return Constant()
+
+
+def test_a_policy_trained_at_a_longer_control_step_holds_each_action():
+    from mjland import tasks
+
+    env = tasks.load("rocket", "discrete", {"random": 0})  # 0.02 s control step
+    network = _constant_network([0.0, 0.0, 0.0, 1.0])
+    policy = policies.NetworkPolicy(network, ["pad"], {"kind": "discrete"}, "net", 0.06)
+    time_step = env.reset()
+    policy.reset(env, 0)
+    actions = [int(policy(time_step.observation)) for _ in range(7)]
+    assert actions == [3] * 7 and network.calls == 3  # acts at steps 0, 3, 6
+    policy.reset(env, 1)
+    policy(time_step.observation)
+    assert network.calls == 4  # a new episode acts at once
+    env.physics.free()
+
+
+def test_a_control_step_that_is_not_a_whole_multiple_is_refused():
+    from mjland import tasks
+
+    env = tasks.load("rocket", "discrete", {"random": 0})
+    policy = policies.NetworkPolicy(
+        _constant_network([0.0, 1.0]), ["pad"], {"kind": "discrete"}, "net", 0.05
+    )
+    with pytest.raises(policies.PolicyError, match="whole multiple"):
+        policy.reset(env, 0)
+    env.physics.free()

@@ -40,12 +40,15 @@ _TINY_BY_DOMAIN = {
     "ship_landing": ["env.num_envs=4", "env.environment_kwargs={time_limit: 4.0}"],
 }
 _TINY_DQFD = ["dqfd.demo_episodes=1", "dqfd.pretrain_updates=3"]
+_TINY_DDPGFD = ["demonstrations.episodes=1"]
 
 
 def _tiny(recipe: str) -> list[str]:
     _, cfg = common.load_recipe(recipe)
     domain = cfg["env"]["task"].split("/")[0]
     extra = _TINY_DQFD if cfg["algorithm"] == "dqn" and cfg["dqfd"]["enabled"] else []
+    if cfg["algorithm"] == "ddpg" and cfg["demonstrations"]["episodes"]:
+        extra = _TINY_DDPGFD
     return [*_TINY, *_TINY_BY_DOMAIN[domain], *extra]
 
 
@@ -74,6 +77,8 @@ REQUIRED_RECIPES = (
     "intercept_state_dqn",
     "intercept_depth_dqn",
     "intercept_depth_dqfd",
+    "intercept_state_dqfd",
+    "rocket_discrete_dqfd",
 )
 
 
@@ -187,6 +192,86 @@ def test_dqfd_keeps_its_demonstrations_through_training(tmp_path, capsys):
     assert _scalars(run_dir, "pretrain/loss_margin")
     margins = _scalars(run_dir, "train/loss_margin")
     assert margins and all(math.isfinite(v) and v >= 0 for _, v in margins)
+
+
+@pytest.mark.parametrize("q_filter", [True, False])
+def test_ddpg_demonstrations_stay_in_the_buffer_and_feed_behaviour_cloning(
+    tmp_path, capsys, q_filter
+):
+    run_dir = tmp_path / "run"
+    recipe = "ship_landing_vertical_ddpg"
+    extra = [
+        "demonstrations.episodes=1",
+        "demonstrations.bc_weight=1.0",
+        f"demonstrations.q_filter={str(q_filter).lower()}",
+    ]
+    assert cli.main(["train", recipe, *_tiny(recipe), *extra, "--out", str(run_dir)]) == 0
+    capsys.readouterr()
+    tensors, metadata = policies.load_checkpoint(run_dir / "buffer.safetensors")
+    demos = metadata["protected"]
+    assert demos > 0 and metadata["length"] == demos + 192
+    assert tensors["data/demo"][:demos].all() and not tensors["data/demo"][demos:].any()
+    cloning = [v for _, v in _scalars(run_dir, "train/loss_bc")]
+    assert cloning and all(math.isfinite(v) and v >= 0 for v in cloning)
+    if not q_filter:  # an untrained actor is never exactly the PID
+        assert max(cloning) > 0
+
+
+def test_behaviour_cloning_is_filtered_by_the_critic():
+    from tensordict import TensorDict
+    from tensordict.nn import TensorDictModule
+
+    from mjland.train import ddpg
+
+    class Fixed(torch.nn.Module):  # the actor always outputs 0
+        def forward(self, x):
+            return torch.zeros(x.shape[0], 1)
+
+    class Critic(torch.nn.Module):  # Q(s, a) = a: prefers larger actions
+        def forward(self, x, a):
+            return a
+
+    actor = TensorDictModule(Fixed(), in_keys=["x"], out_keys=["action"])
+    critic = ddpg.ValueOperator(Critic(), in_keys=["x", "action"])
+    sample = TensorDict(
+        {
+            "x": torch.zeros(4, 1),
+            "action": torch.tensor([[1.0], [-1.0], [0.5], [2.0]]),
+            "demo": torch.tensor([[True], [True], [True], [False]]),
+        },
+        batch_size=[4],
+    )
+    # Demonstrations 1.0 and 0.5 beat the actor's 0 (squared errors 1, 0.25); -1 does not.
+    filtered = ddpg.behaviour_cloning(actor, critic, sample, ["x"], q_filter=True)
+    assert float(filtered) == pytest.approx((1.0 + 0.25) / 3)
+    plain = ddpg.behaviour_cloning(actor, critic, sample, ["x"], q_filter=False)
+    assert float(plain) == pytest.approx((1.0 + 1.0 + 0.25) / 3)
+
+
+def test_runs_keep_their_best_policy_by_the_eval_seeds(tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    recipe = "rocket_discrete_dqn"
+    extra = ["eval.interval=64"]
+    assert cli.main(["train", recipe, *_tiny(recipe), *extra, "--out", str(run_dir)]) == 0
+    capsys.readouterr()
+    rates = [v for _, v in _scalars(run_dir, "eval/success_rate")]
+    _, best = policies.load_checkpoint(run_dir / "best_policy.safetensors")
+    assert best["evaluation"]["success_rate"] == max(rates)
+    assert best["evaluation"]["seed"] == 0 and best["wall_s"] > 0 and best["machine"]
+    walls = [v for _, v in _scalars(run_dir, "eval/wall_s")]
+    assert walls == sorted(walls) and len(walls) == len(rates)
+
+
+def test_input_scales_enter_the_network_spec_and_bad_ones_are_refused():
+    inputs = common.network_inputs("rocket/discrete", {"rocket": [1, 2, 3, 4, 5, 6], "pad": 0.5})
+    assert dict((key, scale) for key, _, scale in inputs) == {
+        "rocket": [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+        "pad": 0.5,
+    }
+    with pytest.raises(common.RecipeError, match="not observations"):
+        common.network_inputs("rocket/discrete", {"altitude": 0.1})
+    with pytest.raises(common.RecipeError, match="has 2 factors"):
+        common.network_inputs("rocket/discrete", {"rocket": [1.0, 2.0]})
 
 
 def test_resume_continues_frames_optimizer_and_buffer(tmp_path, capsys):

@@ -11,9 +11,9 @@ reset at each episode start through InitTracker) or Gaussian noise, annealed fro
 Demonstrations (`demonstrations.episodes`, DDPGfD: Vecerik et al. 2017): episodes of the task's
 baseline controller recorded into the replay buffer before training and never overwritten;
 with `bc_weight` the actor's loss adds that weight times the behaviour-cloning error on the
-demonstrated transitions where the critic rates the demonstrated action above the actor's
-(the Q filter of Nair et al. 2018), so the actor leaves the demonstrations where it does
-better.
+demonstrated transitions; with `q_filter` only where the critic rates the demonstrated action
+above the actor's (the Q filter of Nair et al. 2018), so the actor leaves the demonstrations
+where it does better.
 """
 
 from __future__ import annotations
@@ -58,7 +58,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
     },
     "demonstrations": {
         "episodes": Field("int", "baseline episodes kept in the buffer for good (0: none)"),
-        "bc_weight": Field("float", "Q-filtered behaviour cloning on them (0: off)"),
+        "bc_weight": Field("float", "behaviour cloning on them (0: off)"),
+        "q_filter": Field("bool", "clone only where the critic rates the demonstration higher"),
     },
     "optim": {
         "actor_lr": Field("float", "actor Adam learning rate"),
@@ -116,11 +117,12 @@ def behaviour_cloning(
     critic: ValueOperator,
     sample: TensorDictBase,
     keys: list[str],
+    q_filter: bool = True,
 ) -> torch.Tensor:
-    """Returns the Q-filtered behaviour-cloning loss of a sample (0 without demonstrations).
+    """Returns the behaviour-cloning loss of a sample (0 without demonstrations).
 
-    Mean over the sample's demonstrated transitions of |pi(s) - a_E|^2 where Q(s, a_E) >
-    Q(s, pi(s)); gradients reach the actor only.
+    Mean over the sample's demonstrated transitions of |pi(s) - a_E|^2, with the Q filter
+    only where Q(s, a_E) > Q(s, pi(s)); gradients reach the actor only.
     """
     demo = sample["demo"].reshape(-1)
     if not demo.any():
@@ -132,6 +134,8 @@ def behaviour_cloning(
         q_expert = critic(states.clone().set("action", expert))["state_action_value"]
         q_actor = critic(states.clone().set("action", action.detach()))["state_action_value"]
         better = (q_expert > q_actor).reshape(-1).to(action.dtype)
+        if not q_filter:
+            better = torch.ones_like(better)
     error = (action - expert).pow(2).sum(dim=-1)
     return (better * error).sum() / demo.sum()
 
@@ -185,7 +189,7 @@ def main(run: common.Run) -> dict[str, Any]:
     action = {"kind": "continuous", "low": low.tolist(), "high": high.tolist()}
     policy_section = common.policy_metadata(run, actor_spec, action)
 
-    bc_weight = cfg["demonstrations"]["bc_weight"]
+    bc_weight, q_filter = cfg["demonstrations"]["bc_weight"], cfg["demonstrations"]["q_filter"]
 
     def update(sample: TensorDictBase) -> dict[str, float]:
         sample = sample.to(device)
@@ -193,7 +197,7 @@ def main(run: common.Run) -> dict[str, Any]:
         total = out["loss_value"] + out["loss_actor"]
         parts = {}
         if bc_weight > 0 and buffer.writer.protected:
-            cloning = behaviour_cloning(actor, critic, sample, keys)
+            cloning = behaviour_cloning(actor, critic, sample, keys, q_filter)
             total = total + bc_weight * cloning
             parts["train/loss_bc"] = float(cloning.detach())
         # The actor's loss sees the critic through detached weights: one backward serves both.

@@ -54,7 +54,8 @@ loss:
 
 demonstrations:
   episodes: 20              # baseline episodes kept in the buffer (DDPGfD)
-  bc_weight: 1.0            # Q-filtered behaviour cloning on them
+  bc_weight: 1.0            # behaviour cloning on them
+  q_filter: true            # only where the critic prefers the demonstration
 
 optim:
   actor_lr: 1.0e-4
