@@ -2,7 +2,8 @@
 # rocket paper's dynamics, continuous thrust vectoring instead of its 4 discrete actions).
 # Trained as DDPGfD: the actor acts every 0.06 s (each action held for three of the task's
 # 0.02 s steps, as the shipped policy does), rewards x 0.01, inputs scaled to order one, and
-# 20 scripted-pilot episodes seed the buffer with Q-filtered behaviour cloning.
+# 100 scripted-pilot episodes seed the buffer with behaviour cloning (weight 10, no Q
+# filter: with it the critic rated the actor above every demonstration).
 algorithm: ddpg
 seed: 1073741824            # >= 2**30: never an evaluation seed
 
@@ -20,7 +21,7 @@ collector:
   num_workers: 1            # ray: actors, each with its own batched env
   ray_address: null         # ray: null starts Ray here; "auto" or HOST:6379 joins a cluster
   frames_per_batch: 1024
-  total_frames: 300000
+  total_frames: 150000
   init_random_frames: 10240
   timeout_s: 300.0
 
@@ -42,10 +43,10 @@ network:
 
 exploration:
   noise: gaussian           # ou | gaussian
-  sigma: 0.1
-  sigma_end: 0.02
+  sigma: 0.05
+  sigma_end: 0.01
   theta: 0.15
-  annealing_frames: 200000
+  annealing_frames: 100000
 
 loss:
   gamma: 0.995
@@ -53,8 +54,8 @@ loss:
   loss_function: l2
 
 demonstrations:
-  episodes: 20              # baseline episodes kept in the buffer (DDPGfD)
-  bc_weight: 1.0            # behaviour cloning on them
+  episodes: 100             # baseline episodes kept in the buffer (DDPGfD)
+  bc_weight: 10.0           # behaviour cloning on them
   q_filter: false           # only where the critic prefers the demonstration
 
 optim:
@@ -70,7 +71,7 @@ logger:
   checkpoint_interval: 50000
 
 eval:
-  interval: 50000
+  interval: 25000
   episodes: 20
   seed: 0
   task_kwargs: {}
