@@ -2,7 +2,8 @@
 # rate, pitch rate, yaw rate]), pitching and rolling deck, wind and gusts.
 # Trained as DDPGfD: the actor acts every 0.04 s (each action held for two of the task's
 # 0.02 s steps, as the shipped policy does), scaled rewards, inputs scaled to order one, and
-# 20 PID episodes seed the buffer with Q-filtered behaviour cloning.
+# 50 PID episodes seed the buffer with behaviour cloning (weight 10, no Q filter: with it
+# the critic rated the actor above every demonstration).
 algorithm: ddpg
 seed: 1073741824            # >= 2**30: never an evaluation seed
 
@@ -20,7 +21,7 @@ collector:
   num_workers: 1            # ray: actors, each with its own batched env
   ray_address: null         # ray: null starts Ray here; "auto" or HOST:6379 joins a cluster
   frames_per_batch: 1024
-  total_frames: 400000
+  total_frames: 250000
   init_random_frames: 10240
   timeout_s: 300.0
 
@@ -52,9 +53,9 @@ loss:
   loss_function: l2
 
 demonstrations:
-  episodes: 20              # baseline episodes kept in the buffer (DDPGfD)
-  bc_weight: 1.0            # behaviour cloning on them
-  q_filter: true            # only where the critic prefers the demonstration
+  episodes: 50              # baseline episodes kept in the buffer (DDPGfD)
+  bc_weight: 10.0           # behaviour cloning on them
+  q_filter: false           # only where the critic prefers the demonstration
 
 optim:
   actor_lr: 1.0e-4
