@@ -89,6 +89,7 @@ try:
     from stable_baselines3.common.base_class import BaseAlgorithm
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.noise import (
         ActionNoise,
         NormalActionNoise,
@@ -369,6 +370,7 @@ def train_sb3(
 
     callback = EvaluateEveryInterval(success_rate, interval, args.target)
     model = make_sb3(cfg, algorithm, frames)
+    model.set_logger(Logger(folder=None, output_formats=[]))  # else SB3 leaves /tmp/SB3-* folders
     model.learn(total_timesteps=frames, callback=callback)
     if not callback.reached():
         callback.evaluate()  # the cap: the end of the last batch

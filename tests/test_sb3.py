@@ -20,6 +20,7 @@ pytest.importorskip("stable_baselines3", reason="optional: pip install 'mjland[s
 
 from stable_baselines3 import DDPG, DQN  # noqa: E402
 from stable_baselines3.common.env_checker import check_env  # noqa: E402
+from stable_baselines3.common.logger import Logger  # noqa: E402
 
 import mjland  # noqa: E402, F401 - registers the mjland/ ids
 
@@ -55,6 +56,7 @@ def trained(request):
     env = gymnasium.make(env_id)
     # A copy: SB3's DDPG writes into the policy_kwargs it is given (n_critics).
     model = algorithm("MultiInputPolicy", env, **copy.deepcopy(_TINY))
+    model.set_logger(Logger(folder=None, output_formats=[]))  # else SB3 leaves /tmp/SB3-* folders
     before = {k: v.clone() for k, v in model.policy.state_dict().items()}
     model.learn(total_timesteps=_STEPS)
     yield env, algorithm, before, model
