@@ -3,7 +3,7 @@
 # Paper: gamma 0.995, lr 1e-4..3e-4, batch 128, buffer 100k-200k, replay start 5000, soft
 # tau 0.01, an update every 4 steps, gradient clip 1.0, epsilon 1.0 -> 0.05. network.hidden
 # takes the paper's V1 (2x128), V2 (2x256), V3 / V4 (512-256-128); V4 was the most robust
-# (78 % over 100 randomized trials).
+# (78 % over 100 randomized trials). Beyond the paper: inputs and rewards scaled to order one.
 algorithm: dqn
 seed: 1073741824            # >= 2**30: never an evaluation seed
 device: auto                # cuda when present
@@ -13,6 +13,7 @@ env:
   num_envs: 16              # worlds in one mujoco.batch
   task_kwargs: {reward: shaped}
   environment_kwargs: {}
+  reward_scale: 0.01        # Eq. 4's +500 / -200 and per-step terms to order one
 
 collector:
   backend: local            # local | ray
@@ -35,6 +36,8 @@ replay_buffer:
 network:
   hidden: V4                # V1 | V2 | V3 | V4 | [sizes...]
   activation: relu
+  # rocket: x, y, vx, vy, theta, omega; pad: x_t, v_t (order-one inputs)
+  input_scales: {rocket: [0.2, 0.1, 0.5, 0.5, 5.0, 2.0], pad: [0.2, 1.0]}
   dueling: false
   cnn_channels: [32, 64, 64]  # only for image observations
   cnn_kernels: [8, 4, 3]
