@@ -80,10 +80,13 @@ def _training_eval(run_dir: Path, metadata: Mapping[str, Any]) -> float:
     return float(rows[-1][1]) if rows else -1.0
 
 
-def _wall_s(run_dir: Path, metadata: Mapping[str, Any]) -> float:
-    """Returns a run's training wall-clock: its checkpoint's record, else the folder's file times
-    (recipe.yaml written at the start, policy.safetensors at the end; runs that were not
-    resumed)."""
+def _wall_s(run_dir: Path) -> float:
+    """Returns a whole run's training wall-clock: its final policy's record, else the folder's
+    file times (recipe.yaml written at the start, policy.safetensors at the end; runs that were
+    not resumed)."""
+    from mjland import policies
+
+    _, metadata = policies.load_checkpoint(run_dir / "policy.safetensors")
     if "wall_s" in metadata:
         return float(metadata["wall_s"])
     start = (run_dir / "recipe.yaml").stat().st_mtime
@@ -207,7 +210,10 @@ def _seed_rows(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
                 "success_rate": run["report"]["success_rate"],
                 "success_ci95": run["report"]["success_ci95"],
                 "training_eval": run["training_eval"],
-                "wall_clock_s": round(_wall_s(run["dir"], run["metadata"]), 1),
+                "wall_clock_s": round(_wall_s(run["dir"]), 1),
+                "wall_clock_to_policy_s": (
+                    round(run["metadata"]["wall_s"], 1) if "wall_s" in run["metadata"] else None
+                ),
             }
             for run in runs
         ],
@@ -253,8 +259,7 @@ def ship(
         "selection": "each run's best policy by its training-time evaluations (the recipe's "
         "eval seeds, not this card's episodes), and the run whose best was highest",
         "wall_clock_s": {
-            str(run["metadata"]["seed"]): round(_wall_s(run["dir"], run["metadata"]), 1)
-            for run in runs
+            str(run["metadata"]["seed"]): round(_wall_s(run["dir"]), 1) for run in runs
         },
         "machine": shipped.get("machine") or _machine(),
         "versions": shipped["versions"],
