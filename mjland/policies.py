@@ -369,7 +369,8 @@ class NetworkPolicy:
         self._hold = 1
         if self.control_timestep is None:
             return
-        env_timestep = float(env.control_timestep())
+        source = env if hasattr(env, "control_timestep") else env.unwrapped.dm_env  # Gymnasium
+        env_timestep = float(source.control_timestep())
         ratio = self.control_timestep / env_timestep
         if ratio < 1.0 - 1e-6 or abs(ratio - round(ratio)) > 1e-6:
             raise PolicyError(

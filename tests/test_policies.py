@@ -236,3 +236,15 @@ def test_a_control_step_that_is_not_a_whole_multiple_is_refused():
     with pytest.raises(policies.PolicyError, match="whole multiple"):
         policy.reset(env, 0)
     env.physics.free()
+
+
+def test_a_held_policy_also_resets_on_a_gymnasium_env():
+    import gymnasium
+
+    env = gymnasium.make("mjland/RocketDiscrete-v0")
+    observation, _ = env.reset(seed=0)
+    network = _constant_network([0.0, 0.0, 1.0, 0.0])
+    policy = policies.NetworkPolicy(network, ["pad"], {"kind": "discrete"}, "net", 0.04)
+    policy.reset(env, 0)
+    assert [int(policy(observation)) for _ in range(4)] == [2] * 4 and network.calls == 2
+    env.close()
