@@ -51,7 +51,7 @@ def test_card_is_complete_and_matches_the_task(path):
     assert card["task_hash"] == tasks.task_hash(domain, name), "task changed since training"
     evaluation = card["evaluation"]
     low, high = evaluation["policy"]["success_ci95"]
-    assert low <= evaluation["policy"]["success_rate"] <= high
+    assert low - 1e-12 <= evaluation["policy"]["success_rate"] <= high + 1e-12  # float bounds
     assert len(evaluation["per_episode_success"]) == evaluation["episodes"]
     successes = evaluation["per_episode_success"].count("1")
     assert successes == round(evaluation["policy"]["success_rate"] * evaluation["episodes"])
