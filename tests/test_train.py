@@ -57,6 +57,14 @@ def _scalars(run_dir, name):
     return [(int(step), float(value)) for step, value in csv.reader(path.open())]
 
 
+def _assert_demonstrations_kept(run_dir, collected):
+    """The saved buffer starts with its protected demonstrations, then the collected frames."""
+    tensors, metadata = policies.load_checkpoint(run_dir / "buffer.safetensors")
+    demos = metadata["protected"]
+    assert demos > 0 and metadata["length"] == demos + collected
+    assert tensors["data/demo"][:demos].all() and not tensors["data/demo"][demos:].any()
+
+
 def _one_line_error(capsys, argv, expected):
     status = cli.main(argv)
     err = capsys.readouterr().err
@@ -185,10 +193,7 @@ def test_dqfd_keeps_its_demonstrations_through_training(tmp_path, capsys):
     extra = ["dqfd.enabled=true", "loss.n_steps=10", *_TINY_DQFD]
     assert cli.main(["train", recipe, *_tiny(recipe), *extra, "--out", str(run_dir)]) == 0
     capsys.readouterr()
-    tensors, metadata = policies.load_checkpoint(run_dir / "buffer.safetensors")
-    demos = metadata["protected"]
-    assert demos > 0 and metadata["length"] == demos + 192
-    assert tensors["data/demo"][:demos].all() and not tensors["data/demo"][demos:].any()
+    _assert_demonstrations_kept(run_dir, collected=192)
     assert _scalars(run_dir, "pretrain/loss_margin")
     margins = _scalars(run_dir, "train/loss_margin")
     assert margins and all(math.isfinite(v) and v >= 0 for _, v in margins)
@@ -207,10 +212,7 @@ def test_ddpg_demonstrations_stay_in_the_buffer_and_feed_behaviour_cloning(
     ]
     assert cli.main(["train", recipe, *_tiny(recipe), *extra, "--out", str(run_dir)]) == 0
     capsys.readouterr()
-    tensors, metadata = policies.load_checkpoint(run_dir / "buffer.safetensors")
-    demos = metadata["protected"]
-    assert demos > 0 and metadata["length"] == demos + 192
-    assert tensors["data/demo"][:demos].all() and not tensors["data/demo"][demos:].any()
+    _assert_demonstrations_kept(run_dir, collected=192)
     cloning = [v for _, v in _scalars(run_dir, "train/loss_bc")]
     assert cloning and all(math.isfinite(v) and v >= 0 for v in cloning)
     if not q_filter:  # an untrained actor is never exactly the PID

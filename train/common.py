@@ -964,6 +964,13 @@ def plot_learning_curve(
         axis.set(title=label, xlabel="frames")
     axes[0].set_ylim(-0.02, 1.02)
     figure.suptitle(title)
+    save_figure(figure, path)
+
+
+def save_figure(figure: Any, path: Path) -> None:
+    """Writes a matplotlib figure to a PNG atomically (a temporary file renamed) and closes it."""
+    from matplotlib import pyplot as plt
+
     figure.tight_layout()
     temporary = path.with_name(f".{path.name}.tmp.png")
     figure.savefig(temporary, dpi=90)
@@ -989,6 +996,21 @@ def evaluate_policy(run: Run, policy: Any) -> dict[str, Any]:
         task_kwargs=task_kwargs,
         environment_kwargs=environment_kwargs or None,
     )
+
+
+def evaluate_and_log(
+    run: Run,
+    logger: RunLogger,
+    policy: Any,
+    frames: int,
+    network: torch.nn.Module,
+    policy_section: Mapping[str, Any],
+) -> dict[str, Any]:
+    """Evaluates a greedy policy, logs its scalars, keeps it if it is the run's best so far."""
+    report = evaluate_policy(run, policy)
+    logger.log(evaluation_scalars(report, run), frames)
+    keep_best(run, frames, network, policy_section, report)
+    return report
 
 
 def evaluation_scalars(report: Mapping[str, Any], run: Run) -> dict[str, float]:

@@ -263,9 +263,10 @@ def main(run: common.Run) -> dict[str, Any]:
                 sync()
             logger.log(parts, frames)
             if common.due(frames, previous, cfg["eval"]["interval"]):
-                report, evaluated_at = common.evaluate_policy(run, greedy_policy()), frames
-                logger.log(common.evaluation_scalars(report, run), frames)
-                common.keep_best(run, frames, actor_network, policy_section, report)
+                report = common.evaluate_and_log(
+                    run, logger, greedy_policy(), frames, actor_network, policy_section
+                )
+                evaluated_at = frames
             if common.due(frames, previous, cfg["logger"]["checkpoint_interval"]):
                 checkpoint(frames)
             logger.progress(frames, frames - previous, {"loss": parts.get("train/loss", np.nan)})
@@ -276,9 +277,9 @@ def main(run: common.Run) -> dict[str, Any]:
         common.shutdown(collector)
     rates = logger.rates(frames)  # collection + updates, before the final evaluation
     if evaluated_at != frames:
-        report = common.evaluate_policy(run, greedy_policy())
-        logger.log(common.evaluation_scalars(report, run), frames)
-        common.keep_best(run, frames, actor_network, policy_section, report)
+        report = common.evaluate_and_log(
+            run, logger, greedy_policy(), frames, actor_network, policy_section
+        )
     logger.log(rates, frames)
     checkpoint(frames)
     logger.close()

@@ -34,6 +34,8 @@ from typing import Any
 
 import numpy as np
 
+from mjland.train import common
+
 HERE = Path(__file__).resolve().parent
 PRETRAINED = HERE / "pretrained"
 RESULTS = HERE / "results"
@@ -152,11 +154,7 @@ def plot_runs(tables: Mapping[str, str], path: Path, title: str) -> None:
     axes[1].set_ylim(-0.02, 1.02)
     axes[0].legend(fontsize=7)
     figure.suptitle(title)
-    figure.tight_layout()
-    temporary = path.with_name(f".{path.name}.tmp.png")
-    figure.savefig(temporary, dpi=90)
-    plt.close(figure)
-    temporary.replace(path)
+    common.save_figure(figure, path)
 
 
 def check_target(task: str, policy: Mapping[str, Any], baseline: Mapping[str, Any]) -> dict:
@@ -261,7 +259,7 @@ def ship(
         "wall_clock_s": {
             str(run["metadata"]["seed"]): round(_wall_s(run["dir"]), 1) for run in runs
         },
-        "machine": shipped.get("machine") or _machine(),
+        "machine": shipped.get("machine") or common.machine(),
         "versions": shipped["versions"],
         "task_hash": shipped["task_hash"],
         "task_hash_now": tasks.task_hash(domain, name),
@@ -306,12 +304,6 @@ def ship(
 
 def _baseline_name(task: str) -> str:
     return "pid" if task.startswith("ship_landing/") else "scripted"
-
-
-def _machine() -> str:
-    from mjland.train import common
-
-    return common.machine()
 
 
 def describe(card: Mapping[str, Any]) -> str:
