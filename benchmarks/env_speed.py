@@ -7,7 +7,7 @@ steps/s and ratios to the raw loop. Every loop applies one fixed action built fr
 action spec (`_action`).
 
 Part 2, per task with a batched implementation: the raw loop's physics steps/s, mujoco.batch
-stepping 256 worlds without TorchRL, mjland.batch.BatchedEnv at N = 1, 16, 64, 256 (frames/s
+stepping 256 worlds without TorchRL, mjland.envs.batch.BatchedEnv at N = 1, 16, 64, 256 (frames/s
 and physics steps/s) and DMControlWrapper's frames/s, with the ratios the batched env is
 judged by: physics steps/s over the raw loop's, frames/s over DMControlWrapper's.
 
@@ -28,7 +28,8 @@ import torch
 from torchrl.data import OneHot
 
 import mjland
-from mjland.gym_env import gym_id
+from mjland.envs.batch import BatchedEnv
+from mjland.envs.gymnasium_env import gym_id
 
 TASKS = (
     ("ship_landing", "vertical"),
@@ -131,8 +132,6 @@ def batch_raw_loop(domain: str, task: str, num_worlds: int, seconds: float) -> f
 
 def batched_env_loop(domain: str, task: str, num_worlds: int, seconds: float) -> float:
     """Returns frames/s (control steps of all worlds) of the batched TorchRL env."""
-    from mjland.batch import BatchedEnv
-
     env = BatchedEnv(domain, task, num_worlds, seed=0)
     state = {"tensordict": env.reset()}
     action = env.action_spec.rand()
@@ -145,13 +144,9 @@ def batched_env_loop(domain: str, task: str, num_worlds: int, seconds: float) ->
 
 
 def batched_part(seconds: float) -> None:
-    from mjland import tasks
-
     print()
     print(f"{'task':24} {'loop':22} {'frames/s':>10} {'physics/s':>10} {'x raw':>7} {'x dmc':>7}")
     for domain, task in TASKS:
-        if not hasattr(tasks.load(domain, task).task, "make_worlds"):
-            continue
         env = mjland.load(domain, task)
         substeps = round(env.control_timestep() / env.physics.model.opt.timestep)
         raw = raw_loop(domain, task, seconds) * substeps  # physics steps/s

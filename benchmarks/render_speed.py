@@ -7,8 +7,8 @@ in use, over the intercept scene in its start state.
 Part 2: env steps per second of intercept/state (no images), intercept/depth (84x84 depth +
 segmentation for the detection box) and intercept/depth_wide (256x144 depth), with a mix of
 actions, and the time an observation alone takes (images and overlays; `state`: rays). Each
-step is one image capture per 1 s of flight; AirSim's image capture (1-30 fps, REFERENCE.md) is
-the comparison users make.
+step is one image capture per 1 s of flight; AirSim's image capture (1-30 fps, the rate its
+users report) is the comparison users make.
 
 Everything is measured in this one run (these machines are noisy: compare ratios).
 

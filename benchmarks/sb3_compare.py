@@ -79,9 +79,9 @@ import gymnasium
 import numpy as np
 import torch
 
-from mjland import evaluate, policies, tasks
-from mjland.gym_env import gym_id
-from mjland.train import common
+from mjland import evaluation, policies, tasks
+from mjland.envs.gymnasium_env import gym_id
+from mjland.train import config, envs, loop, run
 
 try:
     import stable_baselines3
@@ -201,7 +201,7 @@ class EvaluateEveryInterval(BaseCallback):
 
     def _on_rollout_start(self) -> None:
         frames = self.model.num_timesteps
-        if common.due(frames, self.previous, self.interval):
+        if loop.due(frames, self.previous, self.interval):
             self.evaluate()
         self.previous = frames
 
@@ -289,7 +289,7 @@ def make_sb3(cfg: dict[str, Any], algorithm: type, frames: int) -> BaseAlgorithm
         "optimizer_kwargs": {"weight_decay": optim["weight_decay"]},
     }
     if cfg["network"].get("input_scales"):
-        inputs = common.network_inputs(cfg["env"]["task"], cfg["network"]["input_scales"])
+        inputs = envs.network_inputs(cfg["env"]["task"], cfg["network"]["input_scales"])
         network["features_extractor_class"] = ScaledInputs
         network["features_extractor_kwargs"] = {"scales": {k: s for k, _, s in inputs}}
     exploration = cfg["exploration"]
@@ -305,7 +305,7 @@ def make_sb3(cfg: dict[str, Any], algorithm: type, frames: int) -> BaseAlgorithm
             exploration_final_eps=exploration["eps_end"],
             exploration_fraction=exploration["annealing_frames"] / frames,
             max_grad_norm=optim["grad_clip"] or math.inf,
-            policy_kwargs={"net_arch": common.hidden_sizes(cfg["network"]["hidden"]), **network},
+            policy_kwargs={"net_arch": config.hidden_sizes(cfg["network"]["hidden"]), **network},
             **shared,
         )
     size = env.action_space.shape
@@ -324,8 +324,8 @@ def make_sb3(cfg: dict[str, Any], algorithm: type, frames: int) -> BaseAlgorithm
         action_noise=AnnealedNoise(base, num_envs, end, exploration["annealing_frames"]),
         policy_kwargs={
             "net_arch": {
-                "pi": common.hidden_sizes(cfg["network"]["actor_hidden"]),
-                "qf": common.hidden_sizes(cfg["network"]["critic_hidden"]),
+                "pi": config.hidden_sizes(cfg["network"]["actor_hidden"]),
+                "qf": config.hidden_sizes(cfg["network"]["critic_hidden"]),
             },
             **network,
         },
@@ -346,7 +346,7 @@ def judge(cfg: dict[str, Any], policy: Any, episodes: int) -> float:
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        report = evaluate.evaluate(
+        report = evaluation.evaluate(
             cfg["env"]["task"],
             policy,
             episodes=episodes,
@@ -466,8 +466,8 @@ def to_target(side: dict[str, Any], target: float) -> dict[str, Any]:
 def compare(name: str, args: argparse.Namespace) -> dict[str, Any]:
     """Trains one task both ways; returns both sides' numbers and their ratios."""
     recipe, algorithm = TASKS[name]
-    seed = f"seed={common.TRAINING_SEED_MIN + args.seed}"
-    _, cfg = common.load_recipe(recipe, [seed])
+    seed = f"seed={config.TRAINING_SEED_MIN + args.seed}"
+    cfg = config.to_mapping(run.load_recipe(recipe, [seed])[1])
     check_usable(recipe, cfg)
     per_batch = cfg["collector"]["frames_per_batch"]
     interval = per_batch * math.ceil(args.eval_interval / per_batch)

@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from mjland.train import common, dqn
+from mjland.train import collect, dqn, loop, run
 
 _COMMON = ["eval.episodes=1", "eval.interval=0", "replay_buffer.size=20000"]
 _DQFD = ["dqfd.demo_episodes=1", "dqfd.pretrain_updates=10"]
@@ -24,48 +24,44 @@ _DQFD = ["dqfd.demo_episodes=1", "dqfd.pretrain_updates=10"]
 
 def recipe_rates(recipe: str, batches: int, folder: Path) -> dict[str, float]:
     """Returns the frames/s and updates/s of a short run of a recipe."""
-    _, cfg = common.load_recipe(recipe)
-    per_batch = cfg["collector"]["frames_per_batch"]
+    _, cfg = run.load_recipe(recipe)
+    per_batch = cfg.collector.frames_per_batch
     overrides = [
         *_COMMON,
         f"collector.total_frames={per_batch * (batches + 1)}",
         f"collector.init_random_frames={per_batch}",
         f"logger.checkpoint_interval={per_batch * (batches + 2)}",
-        f"replay_buffer.batch_size={min(cfg['replay_buffer']['batch_size'], per_batch)}",
+        f"replay_buffer.batch_size={min(cfg.replay_buffer.batch_size, per_batch)}",
     ]
-    if cfg["algorithm"] == "dqn" and cfg["dqfd"]["enabled"]:
+    if cfg.algorithm == "dqn" and cfg.dqfd.enabled:
         overrides += _DQFD
-    summary = common.train(recipe, overrides, out=folder / recipe)
+    summary = run.train(recipe, overrides, out=folder / recipe)
     return {
         "frames_per_s": summary["frames_per_s"],
         "updates_per_s": summary["updates_per_s"],
-        "updates_per_batch": cfg["optim"]["updates_per_batch"],
+        "updates_per_batch": cfg.optim.updates_per_batch,
         "frames_per_batch": per_batch,
     }
 
 
 def collection_rate(workers: int, batches: int, folder: Path) -> float:
     """Returns frames/s of collecting intercept/depth (workers 0: in this process)."""
-    import ray
+    import ray  # an optional extra: only the Ray rows need it
 
     backend = ["collector.backend=ray", f"collector.num_workers={workers}"] if workers else []
     overrides = ["collector.frames_per_batch=32", "env.num_envs=2", *backend]
-    run = common.start_run("intercept_depth_dqn", overrides, out=folder / f"ray{workers}")
-    spec = common.make_env(run.cfg["env"], run.cfg["seed"]).action_spec_unbatched
-    network_spec = dqn.network_spec(run, spec.shape[-1])
-    keys = [entry[0] for entry in network_spec["inputs"]]
-    from mjland import policies
-
-    policy = dqn.make_policy(run, policies.build_network(network_spec), keys, spec)[2]
+    started_run = run.start_run("intercept_depth_dqn", overrides, out=folder / f"ray{workers}")
+    policy = dqn.Learner(started_run).policy
     total = 32 * (batches + 1)
-    collector, _ = common.make_collector(run, policy, run.cfg["seed"], total_frames=total)
-    iterator = common.batches(collector, 300.0)
+    seed = started_run.cfg.seed
+    collector, _ = collect.make_collector(started_run, policy, seed, total_frames=total)
+    iterator = collect.batches(collector, 300.0)
     next(iterator)  # workers started and warm
     started, frames = time.perf_counter(), 0
     for batch in iterator:
         frames += batch.numel()
     elapsed = time.perf_counter() - started
-    common.shutdown(collector)
+    collect.shutdown(collector)
     if workers and ray.is_initialized():
         ray.shutdown()
     return frames / elapsed
@@ -74,10 +70,10 @@ def collection_rate(workers: int, batches: int, folder: Path) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batches", type=int, default=6, help="timed batches per recipe")
-    parser.add_argument("--recipes", nargs="*", default=common.recipe_names())
+    parser.add_argument("--recipes", nargs="*", default=run.recipe_names())
     parser.add_argument("--no-ray", action="store_true", help="skip the Ray collection rows")
     args = parser.parse_args()
-    common.quiet_torchrl()
+    loop.quiet_torchrl()
     with tempfile.TemporaryDirectory() as folder:
         rows = [(name, recipe_rates(name, args.batches, Path(folder))) for name in args.recipes]
         print(f"{'recipe':32} {'frames/s':>9} {'updates/s':>10}  (frames, updates per batch)")
@@ -89,7 +85,7 @@ def main() -> None:
         if args.no_ray:
             return
         try:
-            import ray  # noqa: F401
+            import ray  # noqa: F401 - an optional extra, only probed here
         except ImportError:
             print("ray not installed (pip install 'mjland[distributed]'): no Ray rows")
             return

@@ -8,41 +8,14 @@
 Importing mjland registers the Gymnasium ids (`mjland/ShipLandingVertical-v0`, ...).
 """
 
-from __future__ import annotations
-
-from typing import Any
-
-from mjland import render as _render
+# mjland.render comes first: it names the headless GL backend before mujoco or dm_control bind one.
+from mjland import render  # noqa: F401, I001
+from mjland.envs import gymnasium_env as _gymnasium_env
+from mjland.envs.torchrl_env import make_torchrl
+from mjland.evaluation import evaluate
+from mjland.tasks import ALL_TASKS, load
 
 __version__ = "0.1.0"
+__all__ = ["ALL_TASKS", "evaluate", "load", "make_torchrl"]
 
-# dm_control binds a GL backend when imported: name a headless one now (no context is created;
-# a machine without any is fine until something renders, which then names the package).
-_render.preselect_backend()
-
-# The registry, adapters and evaluation import the tasks, which import mjland.waves: reached
-# lazily so that `import mjland.waves` alone stays light and nothing imports in a circle.
-_LAZY = {
-    "ALL_TASKS": ("mjland.tasks", "ALL_TASKS"),
-    "load": ("mjland.tasks", "load"),
-    "make_torchrl": ("mjland.torchrl_env", "make_torchrl"),
-    "evaluate": ("mjland.evaluate", "evaluate"),
-}
-
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        import importlib
-
-        module, attribute = _LAZY[name]
-        return getattr(importlib.import_module(module), attribute)
-    raise AttributeError(f"module 'mjland' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_LAZY])
-
-
-from mjland import gym_env as _gym_env  # noqa: E402 - registers ids once the package is set up
-
-_gym_env.register_all()
+_gymnasium_env.register_all()

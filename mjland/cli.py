@@ -16,6 +16,13 @@ from typing import Any, NoReturn
 
 import yaml
 
+from mjland import evaluation, policies, render, tasks
+from mjland.envs.gymnasium_env import gym_id
+from mjland.policies import PolicyError
+from mjland.render import RenderBackendError
+from mjland.train import run as training
+from mjland.train.config import RecipeError, TrainingError
+
 _USAGE_ERROR = 2  # exit status for bad input
 
 
@@ -43,30 +50,25 @@ def _task_kwargs(pairs: Sequence[str]) -> dict[str, Any]:
 
 
 def _cmd_tasks(args: argparse.Namespace) -> int:
-    from mjland import controllers, tasks
-    from mjland.gym_env import gym_id
-
     rows = [("task", "gymnasium id", "baseline", "kwargs")]
     for domain, task in tasks.ALL_TASKS:
-        baseline = controllers.BASELINES.get((domain, task))
         rows.append(
             (
                 f"{domain}/{task}",
                 gym_id(domain, task),
-                baseline.name if baseline else "-",
+                tasks.variant(domain, task).baseline.name,
                 ", ".join(tasks.task_kwargs(domain, task)),
             )
         )
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
     for row in rows:
-        print("  ".join(cell.ljust(width) for cell, width in zip(row, widths, strict=True)))
+        cells = (cell.ljust(width) for cell, width in zip(row, widths, strict=True))
+        print("  ".join(cells).rstrip())
     return 0
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from mjland import evaluate
-
-    report = evaluate.evaluate(
+    report = evaluation.evaluate(
         args.task,
         args.policy,
         episodes=args.episodes,
@@ -74,19 +76,16 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         task_kwargs=_task_kwargs(args.task_kwarg),
         progress=sys.stderr.isatty() or args.progress,
     )
-    print(evaluate.format_table(report))
+    print(evaluation.format_table(report))
     if args.out:
-        written = evaluate.write_report(report, args.out)
+        written = evaluation.write_report(report, args.out)
         print("wrote " + ", ".join(str(p) for p in written))
     return 0
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    from mjland import render, tasks
-    from mjland.policies import resolve
-
     domain, name = tasks.split_name(args.task)
-    policy = resolve(args.policy, args.task)
+    policy = policies.resolve(args.policy, args.task)
     env = tasks.load(domain, name, {**_task_kwargs(args.task_kwarg), "random": args.seed})
     args.camera = args.camera or env.task.video_camera
     if args.camera not in [env.physics.model.camera(i).name for i in range(env.physics.model.ncam)]:
@@ -96,12 +95,10 @@ def _cmd_render(args: argparse.Namespace) -> int:
     fps = 1.0 / (every * env.control_timestep())
     # Tasks with long actions (intercept: 1 s) hand out frames from inside each action.
     within_action: list[Any] = []
-    set_frame_hook = getattr(env.physics, "set_frame_hook", None)
     per_frame = max(1, round(1.0 / (args.fps * env.physics.timestep())))
-    if set_frame_hook is not None and per_frame * env.physics.timestep() < env.control_timestep():
+    inside = per_frame * env.physics.timestep() < env.control_timestep()
+    if inside:
         fps = 1.0 / (per_frame * env.physics.timestep())
-    else:
-        set_frame_hook = None
     task_frame = getattr(env.task, "video_frame", None)  # a task's own panels, for --depth
     renderer = render.Renderer(env.physics, args.height, args.width)
     try:
@@ -118,12 +115,12 @@ def _cmd_render(args: argparse.Namespace) -> int:
         def frames() -> Any:
             time_step = env.reset()
             policy.reset(env, args.seed)
-            if set_frame_hook is not None:
-                set_frame_hook(per_frame, lambda: within_action.append(frame()))
+            if inside:
+                env.physics.set_frame_hook(per_frame, lambda: within_action.append(frame()))
                 yield frame()
             step = 0
             while not time_step.last():
-                if set_frame_hook is None and step % every == 0:
+                if not inside and step % every == 0:
                     yield frame()
                 time_step = env.step(policy(time_step.observation))
                 yield from within_action
@@ -145,16 +142,14 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from mjland.train import common
-
     recipe, overrides = args.recipe, list(args.overrides)
     if recipe is not None and "=" in recipe:  # `mjland train --resume RUN key=value`
         recipe, overrides = None, [recipe, *overrides]
     try:
-        summary = common.train(recipe, overrides, resume=args.resume, out=args.out)
-    except common.RecipeError as error:
+        summary = training.train(recipe, overrides, resume=args.resume, out=args.out)
+    except RecipeError as error:
         raise UsageError(str(error)) from None
-    except common.TrainingError as error:
+    except TrainingError as error:
         print(f"mjland: error: {error}", file=sys.stderr)
         return 1
     report = summary["eval"]
@@ -209,13 +204,13 @@ def build_parser() -> argparse.ArgumentParser:
     video.add_argument("--fps", type=float, default=25.0)
     video.add_argument("--still", type=Path, help="also save the final frame as a PNG")
 
-    training = commands.add_parser("train", help="train a policy from a recipe (TorchRL)")
-    training.add_argument("recipe", nargs="?", help="recipe name in train/configs or a YAML path")
-    training.add_argument(
+    trainer = commands.add_parser("train", help="train a policy from a recipe (TorchRL)")
+    trainer.add_argument("recipe", nargs="?", help="recipe name in train/configs or a YAML path")
+    trainer.add_argument(
         "overrides", nargs="*", metavar="KEY=VALUE", help="recipe overrides, e.g. seed=1073741825"
     )
-    training.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue a run")
-    training.add_argument("--out", type=Path, metavar="RUN_DIR", help="run folder")
+    trainer.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue a run")
+    trainer.add_argument("--out", type=Path, metavar="RUN_DIR", help="run folder")
     return parser
 
 
@@ -229,9 +224,6 @@ def _fail(message: str) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs the command line; returns the exit status."""
-    from mjland.policies import PolicyError
-    from mjland.render import RenderBackendError
-
     try:
         args = build_parser().parse_args(argv)
         return _COMMANDS[args.command](args)

@@ -1,34 +1,41 @@
-"""Task registry: every module here with a SUITE is a domain; its tasks are its SUITE's entries."""
+"""The task registry: every subpackage with a `DOMAIN` is a domain; its tasks are its variants.
+
+    env = load("ship_landing", "vertical", task_kwargs={"random": 0, "sea_state": 4})
+
+A domain is discovered, not listed: adding `tasks/<domain>/` with a `DOMAIN` (a
+mjland.tasks.base.Domain) adds its tasks here, to ALL_TASKS, the Gymnasium ids, `mjland
+tasks` and the suite-wide tests. Each task's facts (baseline, kwargs, target) come from its
+`Variant` declaration.
+"""
 
 from __future__ import annotations
 
 import functools
-import hashlib
 import importlib
 import inspect
 import pkgutil
 from collections.abc import Mapping
-from types import ModuleType
 from typing import Any
 
-import mujoco
 from dm_control.rl import control
 
-from mjland.models import scene_path
+from mjland.tasks.base import Domain, Variant
+from mjland.tasks.fingerprint import rollout_fingerprint
 
 
-def _discover() -> dict[str, ModuleType]:
+def _discover() -> dict[str, Domain]:
     domains = {}
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda i: i.name):
-        module = importlib.import_module(f"{__name__}.{info.name}")
-        if hasattr(module, "SUITE"):
-            domains[info.name] = module
+        if info.ispkg:
+            module = importlib.import_module(f"{__name__}.{info.name}")
+            if isinstance(getattr(module, "DOMAIN", None), Domain):
+                domains[info.name] = module.DOMAIN
     return domains
 
 
-DOMAINS: dict[str, ModuleType] = _discover()
+DOMAINS: dict[str, Domain] = _discover()
 ALL_TASKS: tuple[tuple[str, str], ...] = tuple(
-    (domain, task) for domain, module in DOMAINS.items() for task in module.SUITE
+    (domain, task) for domain, declared in DOMAINS.items() for task in declared.variants
 )
 
 
@@ -43,16 +50,27 @@ def check(domain: str, task: str) -> None:
     """Raises ValueError naming the known domains or tasks when (domain, task) does not exist."""
     if domain not in DOMAINS:
         raise ValueError(f"unknown domain {domain!r}; known: {', '.join(DOMAINS)}")
-    if task not in DOMAINS[domain].SUITE:
-        known = ", ".join(DOMAINS[domain].SUITE)
+    if task not in DOMAINS[domain].variants:
+        known = ", ".join(DOMAINS[domain].variants)
         raise ValueError(f"unknown task '{domain}/{task}'; known: {known}")
+
+
+def variant(domain: str, task: str) -> Variant:
+    """Returns a task's declaration: its config, baseline, summary and target."""
+    check(domain, task)
+    return DOMAINS[domain].variants[task]
 
 
 def task_kwargs(domain: str, task: str) -> list[str]:
     """Returns the keyword arguments a task accepts (besides random and environment_kwargs)."""
     check(domain, task)
-    params = inspect.signature(DOMAINS[domain].SUITE[task]).parameters
+    params = inspect.signature(DOMAINS[domain].suite[task]).parameters
     return [name for name in params if name not in ("random", "environment_kwargs")]
+
+
+def baseline(domain: str, task: str) -> Any:
+    """Returns a new instance of a task's classical baseline (a policy)."""
+    return variant(domain, task).baseline()
 
 
 def load(
@@ -66,33 +84,30 @@ def load(
     task_kwargs go to the task factory (`random` seeds it); environment_kwargs to
     dm_control's Environment (`time_limit`, ...). Unknown names raise ValueError.
     """
-    kwargs = dict(task_kwargs or {})
-    accepted = globals()["task_kwargs"](domain, task)
-    unknown = sorted(set(kwargs) - set(accepted) - {"random"})
-    if unknown:
-        raise ValueError(
-            f"unknown task kwarg {unknown[0]!r} for {domain}/{task}; known: {', '.join(accepted)}"
-        )
-    return DOMAINS[domain].SUITE[task](environment_kwargs=environment_kwargs, **kwargs)
-
-
-# Core modules whose code shapes every task's episodes (sea, wind); domains' own code is added.
-_CORE_SOURCES = ("mjland.waves", "mjland.wind")
+    check(domain, task)
+    return DOMAINS[domain].suite[task](environment_kwargs=environment_kwargs, **(task_kwargs or {}))
 
 
 @functools.cache
-def task_hash(domain: str, task: str) -> str:
-    """Returns 8 hex digits over the domain's model XML and the task code.
+def fingerprint(domain: str, task: str) -> str:
+    """Returns the task's fingerprint: 8 hex digits over its compiled model and a short seeded
+    rollout (mjland.tasks.fingerprint). Reports and cards carry it; results are comparable only
+    when their fingerprints match."""
+    env = load(domain, task, {"random": 0})
+    try:
+        return rollout_fingerprint(env)
+    finally:
+        env.physics.free()
 
-    The model part is the domain's scene with its includes inlined (so other domains' models
-    do not change it); the code part is the domain module and the core modules it builds on.
-    Results are comparable only when their hashes match.
-    """
-    check(domain, task)
-    digest = hashlib.sha256(task.encode())
-    scene = mujoco.MjSpec.from_file(str(scene_path(domain)))
-    digest.update(scene.to_xml().encode())
-    digest.update(inspect.getsource(DOMAINS[domain]).encode())
-    for name in _CORE_SOURCES:
-        digest.update(inspect.getsource(importlib.import_module(name)).encode())
-    return digest.hexdigest()[:8]
+
+__all__ = [
+    "ALL_TASKS",
+    "DOMAINS",
+    "baseline",
+    "check",
+    "fingerprint",
+    "load",
+    "split_name",
+    "task_kwargs",
+    "variant",
+]

@@ -7,15 +7,11 @@ import pytest
 import torch
 
 import mjland
-from mjland.batch import BatchedEnv
-from mjland.tasks import common, intercept
+from mjland.envs.batch import BatchedEnv
+from mjland.tasks import base
+from mjland.tasks.intercept.config import DEPTH_SIZE
 
-# Tasks whose logic runs as Worlds (the batched env's requirement).
-BATCHED_TASKS = [
-    f"{domain}/{task}"
-    for domain, task in mjland.ALL_TASKS
-    if hasattr(mjland.load(domain, task).task, "make_worlds")
-]
+BATCHED_TASKS = [f"{domain}/{task}" for domain, task in mjland.ALL_TASKS]
 _TIME_LIMIT = 1.0  # (s) short episodes, so a run crosses several auto-resets
 _STEPS = 120
 # Tasks with long actions (intercept: 1 s, 100 physics steps and a render each) run episodes of
@@ -96,7 +92,7 @@ def _batched_rollout(name, seed, actions, num_worlds, time_limit=_TIME_LIMIT, ta
                 "observation": {k: out[k][i].numpy() for k in _keys(env)},
                 "reward": float(out["reward"][i]),
                 "done": bool(out["done"][i]),
-                "reason": common.REASONS[int(out["reason"][i])],
+                "reason": base.REASONS[int(out["reason"][i])],
             }
             if row["done"]:
                 row["reset_observation"] = {k: next_tensordict[k][i].numpy() for k in _keys(env)}
@@ -170,7 +166,7 @@ def test_intercept_episodes_ending_inside_an_action_replay_exactly():
 def test_closing_a_batched_intercept_env_closes_its_renderers():
     env = BatchedEnv("intercept", "depth", num_envs=2, seed=0)
     env.reset()
-    renderer = env.core.renderer(*intercept.DEPTH_SIZE)
+    renderer = env.core.renderer(*DEPTH_SIZE)
     env.close()
     with pytest.raises(RuntimeError, match="closed"):
         renderer.depth(env.core.world(0)[1], "fpv")
@@ -193,7 +189,7 @@ def test_cuda_device_returns_gpu_tensors():
 def test_gymnasium_make_vec_worlds_equal_single_envs(name):
     import gymnasium
 
-    from mjland.gym_env import gym_id
+    from mjland.envs.gymnasium_env import gym_id
 
     identifier = gym_id(*name.split("/"))
     time_limit, steps = _plan(name, 70)

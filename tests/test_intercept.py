@@ -7,8 +7,15 @@ import numpy as np
 import pytest
 
 import mjland
-from mjland import controllers, evaluate, render
-from mjland.tasks import common, intercept
+from mjland import evaluation, render, tasks
+from mjland.tasks import base, intercept
+from mjland.tasks.intercept import arena, baseline, detector, flight, physics, worlds
+from mjland.tasks.intercept.config import DEPTH_SIZE, FAR, RAY_RANGE, WIDE_SIZE, Config
+
+
+def _pool():
+    return arena.obstacle_pool(physics.compiled_model(Config()))
+
 
 IMAGE_TASKS = ("depth", "depth_wide", "random_heading")
 
@@ -36,7 +43,7 @@ def _pose(env, position, heading=0.0, target=None):
     if target is not None:
         worlds.target_position[0] = target
         data.mocap_pos[physics.index.target_mocap] = target
-    worlds.reference = intercept.FlightReference.at_rest(
+    worlds.reference = flight.FlightReference.at_rest(
         np.asarray(position, float)[None], np.array([heading])
     )
     physics.forward()
@@ -102,10 +109,11 @@ def test_rotor_commands_stay_within_the_actuator_range():
     env = _env(obstacles=0)
     env.reset()
     physics = env.physics
-    low, high = physics.model.actuator_ctrlrange[physics.index.rotors].T
+    rotors = env.task.worlds.airframe.rotors
+    low, high = physics.model.actuator_ctrlrange[rotors].T
     for action in [0, 0, 1, 0, 3, 2, 4, 0]:
         env.step(action)
-        ctrl = physics.data.ctrl[physics.index.rotors]
+        ctrl = physics.data.ctrl[rotors]
         assert np.all(ctrl >= low) and np.all(ctrl <= high)
 
 
@@ -130,7 +138,7 @@ def test_touching_an_obstacle_is_a_collision():
     env.reset()
     box = env.physics.model.body("box_0").id
     centre = env.physics.model.body_pos[box].copy()
-    half = intercept.obstacle_pool().half_size[0]
+    half = _pool().half_size[0]
     heading = float(env.task.draw.obstacles.yaw[0, 0])
     start = centre - (half[0] + 1.2) * np.array([np.cos(heading), np.sin(heading), 0.0])
     start[2] = 1.5
@@ -164,15 +172,13 @@ def test_descending_through_the_geofence_floor_ends_the_episode():
     "step, penalty", [(1, 1), (50, 1), (51, 2), (100, 2), (101, 3), (150, 3), (151, 4), (200, 4)]
 )
 def test_step_penalty_grows_by_one_every_50_actions(step, penalty):
-    running = np.array([common.REASON_INDEX["running"]])
-    assert intercept.reward(running, np.array([step]))[0] == -penalty
+    running = np.array([base.REASON_INDEX["running"]])
+    assert worlds.reward(running, np.array([step]))[0] == -penalty
 
 
 def test_terminal_rewards_add_to_the_step_penalty():
-    reasons = np.array([common.REASON_INDEX[r] for r in ("caught", "collision", "geofence")])
-    np.testing.assert_array_equal(
-        intercept.reward(reasons, np.array([60, 60, 60])), [98, -102, -102]
-    )
+    reasons = np.array([base.REASON_INDEX[r] for r in ("caught", "collision", "geofence")])
+    np.testing.assert_array_equal(worlds.reward(reasons, np.array([60, 60, 60])), [98, -102, -102])
 
 
 def test_an_episode_that_runs_out_of_actions_is_a_timeout():
@@ -200,45 +206,41 @@ def test_observed_offset_is_in_the_heading_frame():
     "kwargs", [{}, {"spawn": "teleport"}, {"target": "waypoints"}, {"target_distance": 10.0}]
 )
 def test_obstacles_never_stand_near_the_spawns_or_the_patrol(kwargs):
-    config = intercept.Config(obstacles=10, **kwargs)
-    pool = intercept.obstacle_pool()
+    config = Config(obstacles=10, **kwargs)
+    pool = _pool()
     for seed in range(30):
-        draw = intercept.draw_episode(np.random.RandomState(seed), config, pool)
+        draw = arena.draw_episode(np.random.RandomState(seed), config, pool)
         keep_clear = [draw.pursuer_position, draw.target_position, *draw.waypoints]
         for point in keep_clear:
             for height in draw.obstacles.centre[0, :, 2]:
                 flat = np.array([[[point[0], point[1], height]]])
-                clear = intercept.obstacle_distance(flat, draw.obstacles)
-                assert clear.min() >= intercept._SPAWN_CLEARANCE - 1e-9  # noqa: SLF001
+                clear = arena.obstacle_distance(flat, draw.obstacles)
+                assert clear.min() >= arena.SPAWN_CLEARANCE - 1e-9
 
 
 @pytest.mark.parametrize("kwargs", [{}, {"spawn": "teleport"}, {"target": "waypoints"}])
 def test_spawns_and_the_patrol_lie_inside_the_geofence(kwargs):
-    config = intercept.Config(**kwargs)
+    config = Config(**kwargs)
     for seed in range(30):
-        draw = intercept.draw_episode(
-            np.random.RandomState(seed), config, intercept.obstacle_pool()
-        )
+        draw = arena.draw_episode(np.random.RandomState(seed), config, _pool())
         points = np.stack([draw.pursuer_position, draw.target_position, *draw.waypoints])
-        assert not intercept.outside_geofence(points).any()
+        assert not arena.outside_geofence(points).any()
 
 
 def test_nominal_spawn_puts_the_target_8m_ahead_and_5m_up():
-    config = intercept.Config()
+    config = Config()
     offsets = []
     for seed in range(20):
-        draw = intercept.draw_episode(
-            np.random.RandomState(seed), config, intercept.obstacle_pool()
-        )
+        draw = arena.draw_episode(np.random.RandomState(seed), config, _pool())
         offsets.append(draw.target_position - draw.pursuer_position)
     np.testing.assert_allclose(np.mean(offsets, axis=0), [8.0, 0.0, 5.0], atol=0.5)
 
 
 def test_random_heading_and_teleport_draw_varied_headings():
-    pool = intercept.obstacle_pool()
-    for config in (intercept.Config(random_heading=True), intercept.Config(spawn="teleport")):
+    pool = _pool()
+    for config in (Config(random_heading=True), Config(spawn="teleport")):
         headings = [
-            intercept.draw_episode(np.random.RandomState(s), config, pool).pursuer_heading
+            arena.draw_episode(np.random.RandomState(s), config, pool).pursuer_heading
             for s in range(40)
         ]
         assert np.ptp(headings) > 5.0
@@ -246,8 +248,8 @@ def test_random_heading_and_teleport_draw_varied_headings():
 
 def test_obstacle_layout_changes_between_episodes():
     env = _env(obstacles=8)
-    bodies = env.physics.index.obstacle_bodies
     env.reset()
+    bodies = env.physics.index.obstacle_bodies
     first = env.physics.model.body_pos[bodies].copy()
     env.reset()
     assert not np.array_equal(first, env.physics.model.body_pos[bodies])
@@ -284,7 +286,7 @@ def test_evading_target_flees_a_near_pursuer_within_the_geofence():
     for _ in range(15):
         env.step(1)  # hovering and turning: the target gets away
         distances.append(env.physics.distance_to_target())
-        assert not intercept.outside_geofence(env.physics.target_position()[None]).any()
+        assert not arena.outside_geofence(env.physics.target_position()[None]).any()
     assert distances[0] > 3.5 and distances[-1] > distances[0]
     assert np.all(np.linalg.norm(env.physics.target_velocity()) <= 1.0 + 1e-9)
 
@@ -311,7 +313,7 @@ def test_range_rays_read_the_distance_to_an_obstacle_and_the_geofence():
     _pose(env, (12.0, 0.0, 11.5), 0.0)
     observation = env.task.get_observation(env.physics)
     assert observation["ranges"][0] <= 3.0 + 1e-6  # the geofence at x = 15 (or an obstacle)
-    np.testing.assert_allclose(observation["vertical_clearance"], [intercept.RAY_RANGE, 0.5])
+    np.testing.assert_allclose(observation["vertical_clearance"], [RAY_RANGE, 0.5])
 
 
 # -- Images. ----------------------------------------------------------------------------------
@@ -321,12 +323,12 @@ def test_range_rays_read_the_distance_to_an_obstacle_and_the_geofence():
 def test_images_have_height_width_order_dtype_and_finite_values(gl, task):
     env = _env(task, rgb=True)
     observation = env.reset().observation
-    height, width = intercept.DEPTH_SIZE if task != "depth_wide" else intercept.WIDE_SIZE
+    height, width = DEPTH_SIZE if task != "depth_wide" else WIDE_SIZE
     assert observation["depth"].shape == (height, width)
     assert observation["depth"].dtype == np.float32
     assert np.isfinite(observation["depth"]).all()
-    assert observation["depth"].min() >= 0.0 and observation["depth"].max() <= intercept.FAR
-    assert observation["rgb"].shape == (*intercept.WIDE_SIZE, 3)
+    assert observation["depth"].min() >= 0.0 and observation["depth"].max() <= FAR
+    assert observation["rgb"].shape == (*WIDE_SIZE, 3)
     assert observation["rgb"].dtype == np.uint8
     env.physics.free()
 
@@ -366,19 +368,19 @@ def test_detection_box_covers_the_targets_projected_pixels(gl, offset):
     _pose(env, pursuer, 0.0, target=pursuer + offset)
     physics = env.physics
     depth = env.task.get_observation(physics)["depth"]
-    renderer = physics.renderer(*intercept.DEPTH_SIZE)
+    renderer = physics.renderer(*DEPTH_SIZE)
     segmentation = renderer.segmentation(physics, "fpv", hidden_groups=(1, 2))
     target = np.isin(segmentation[..., 0], physics.index.target_geoms)
     assert target.any()
     pixels, _ = render.project_points(physics, physics, "fpv", *depth.shape, pursuer[None] + offset)
     row, column = pixels[0].astype(int)
-    box = render.detection_box(segmentation, physics.index.target_geoms, min_size=5)
+    box = detector.detection_box(segmentation, physics.index.target_geoms, min_size=5)
     top, left, bottom, right = box
     rows, columns = np.nonzero(target)
     assert top <= rows.min() and rows.max() < bottom and left <= columns.min()
     assert columns.max() < right and top <= row < bottom and left <= column < right
     marked = depth[top:bottom, left:right]
-    assert set(np.unique(marked)) == {0.0, intercept.FAR}  # the fill and the rings
+    assert set(np.unique(marked)) == {0.0, FAR}  # the fill and the rings
     physics.free()
 
 
@@ -387,7 +389,7 @@ def test_no_box_is_drawn_when_the_target_is_behind(gl):
     env.reset()
     _pose(env, (0.0, 0.0, 5.0), 0.0, target=(-4.0, 0.0, 5.0))
     depth = env.task.get_observation(env.physics)["depth"]
-    raw = np.minimum(env.physics.renderer(84, 84).depth(env.physics, "fpv", (1, 2)), intercept.FAR)
+    raw = np.minimum(env.physics.renderer(84, 84).depth(env.physics, "fpv", (1, 2)), FAR)
     np.testing.assert_array_equal(depth, raw)
     env.physics.free()
 
@@ -424,7 +426,7 @@ def test_geofence_grid_appears_within_1m_of_a_limit_and_not_beyond(
     physics = env.physics
     depth = env.task.get_observation(physics)["depth"]
     camera = "fpv" if task == "depth" else "fpv_wide"
-    raw = np.minimum(physics.renderer(*depth.shape).depth(physics, camera, (1, 2)), intercept.FAR)
+    raw = np.minimum(physics.renderer(*depth.shape).depth(physics, camera, (1, 2)), FAR)
     assert np.any(depth != raw) == near
     physics.free()
 
@@ -452,7 +454,7 @@ def test_image_observations_are_deterministic_per_seed(gl, task):
 def test_freeing_the_physics_closes_its_renderers(gl):
     env = _env("depth")
     env.reset()
-    renderers = list(env.physics._renderers.values())  # noqa: SLF001
+    renderers = list(env.physics._renderers.values())
     assert renderers
     env.physics.free()
     for renderer in renderers:
@@ -465,8 +467,8 @@ def test_video_frame_shows_three_panels(gl, task):
     env = _env(task)
     env.reset()
     frame = env.task.video_frame(env.physics, 120, 160)
-    assert frame.dtype == np.uint8 and frame.shape[0] == 120 + render._LABEL_STRIP_PX  # noqa: SLF001
-    assert frame.shape[1] == 160 + 2 * 120 + 2 * render._PANEL_SEPARATOR_PX  # noqa: SLF001
+    assert frame.dtype == np.uint8 and frame.shape[0] == 120 + render.LABEL_STRIP_PX
+    assert frame.shape[1] == 160 + 2 * 120 + 2 * render.PANEL_SEPARATOR_PX
     env.physics.free()
 
 
@@ -506,7 +508,7 @@ def test_scripted_pursuit_catches_a_hovering_target(task, episodes, rate):
             render.select_backend()
         except render.RenderBackendError as error:
             pytest.skip(f"no offscreen OpenGL backend: {error}")
-    report = evaluate.evaluate(
+    report = evaluation.evaluate(
         f"intercept/{task}", "scripted", episodes=episodes, seed=0, task_kwargs={"obstacles": 8}
     )
     assert report["success_rate"] >= rate, report["outcomes"]
@@ -514,18 +516,18 @@ def test_scripted_pursuit_catches_a_hovering_target(task, episodes, rate):
 
 def test_scripted_pursuit_is_the_baseline_of_every_intercept_task():
     for task in intercept.SUITE:
-        assert controllers.BASELINES[("intercept", task)] is controllers.InterceptPursuit
+        assert tasks.variant("intercept", task).baseline is baseline.InterceptPursuit
 
 
 def test_scripted_pursuit_needs_about_as_many_steps_as_the_papers_best_model():
-    report = evaluate.evaluate("intercept/state", "scripted", episodes=10, seed=100)
+    report = evaluation.evaluate("intercept/state", "scripted", episodes=10, seed=100)
     # The paper's Model-1: 8.98 steps on average (target 8 m ahead, 5 m up).
     assert report["metrics"]["steps_to_catch"]["mean"] <= 12.0
 
 
 def test_mujoco_stays_quiet_during_a_baseline_episode():
     env = _env(obstacles=10, target="evade")
-    policy = controllers.InterceptPursuit()
+    policy = baseline.InterceptPursuit()
     time_step = env.reset()
     policy.reset(env, 0)
     while not time_step.last():

@@ -1,10 +1,12 @@
-"""mjland.render overlays: hidden groups, detection boxes, detector noise, the geofence grid."""
+"""Onboard image overlays: hidden geom groups (mjland.render), intercept's detection box,
+detector noise and geofence grid (mjland.tasks.intercept.detector, .sensing)."""
 
 import mujoco
 import numpy as np
 import pytest
 
 from mjland import render
+from mjland.tasks.intercept import detector, sensing
 
 try:
     render.select_backend()
@@ -89,7 +91,7 @@ def test_hidden_groups_reject_unknown_groups(data, renderer):
 def test_detection_box_bounds_every_pixel_of_the_object(model, data, renderer, ball):
     _place(model, data, ball)
     segmentation = renderer.segmentation(data, "eye", hidden_groups=(2,))
-    box = render.detection_box(segmentation, _ball_ids(model))
+    box = detector.detection_box(segmentation, _ball_ids(model))
     top, left, bottom, right = box
     rows, columns = np.nonzero(segmentation[..., 0] == model.geom("ball").id)
     assert rows.min() == top and rows.max() == bottom - 1
@@ -109,14 +111,14 @@ def test_projected_centre_lands_on_the_objects_pixels(model, data, renderer, bal
 def test_detection_box_is_none_when_the_object_is_out_of_view(model, data, renderer):
     _place(model, data, ball=(-2.0, 0.0, 2.0))  # behind the camera
     segmentation = renderer.segmentation(data, "eye", hidden_groups=(2,))
-    assert render.detection_box(segmentation, _ball_ids(model)) is None
+    assert detector.detection_box(segmentation, _ball_ids(model)) is None
 
 
 def test_small_boxes_grow_to_the_minimum_size_around_their_centre(model, data, renderer):
     _place(model, data, ball=(3.9, 0.0, 2.0))  # about 3 pixels across
     segmentation = renderer.segmentation(data, "eye", hidden_groups=(2,))
-    plain = render.detection_box(segmentation, _ball_ids(model))
-    grown = render.detection_box(segmentation, _ball_ids(model), min_size=9)
+    plain = detector.detection_box(segmentation, _ball_ids(model))
+    grown = detector.detection_box(segmentation, _ball_ids(model), min_size=9)
     assert grown[2] - grown[0] == 9 and grown[3] - grown[1] == 9
     assert grown[0] <= plain[0] and grown[2] >= plain[2]
     assert grown[1] <= plain[1] and grown[3] >= plain[3]
@@ -125,17 +127,17 @@ def test_small_boxes_grow_to_the_minimum_size_around_their_centre(model, data, r
 def test_a_certain_miss_never_detects(model, data, renderer):
     _place(model, data, ball=(2.0, 0.0, 2.0))
     segmentation = renderer.segmentation(data, "eye", hidden_groups=(2,))
-    noise = render.DetectorNoise(miss_rate=1.0)
+    noise = detector.DetectorNoise(miss_rate=1.0)
     random = np.random.RandomState(0)
-    assert render.detection_box(segmentation, _ball_ids(model), noise, random) is None
+    assert detector.detection_box(segmentation, _ball_ids(model), noise, random) is None
 
 
 def test_missed_detections_follow_the_miss_rate(model, data, renderer):
     _place(model, data, ball=(2.0, 0.0, 2.0))
     segmentation = renderer.segmentation(data, "eye", hidden_groups=(2,))
-    noise, random = render.DetectorNoise(miss_rate=0.3), np.random.RandomState(1)
+    noise, random = detector.DetectorNoise(miss_rate=0.3), np.random.RandomState(1)
     boxes = [
-        render.detection_box(segmentation, _ball_ids(model), noise, random) for _ in range(500)
+        detector.detection_box(segmentation, _ball_ids(model), noise, random) for _ in range(500)
     ]
     assert np.mean([box is None for box in boxes]) == pytest.approx(0.3, abs=0.06)
 
@@ -143,13 +145,13 @@ def test_missed_detections_follow_the_miss_rate(model, data, renderer):
 def test_box_jitter_moves_edges_and_is_reproducible_per_seed(model, data, renderer):
     _place(model, data, ball=(2.0, 0.0, 2.0))
     segmentation = renderer.segmentation(data, "eye", hidden_groups=(2,))
-    exact = render.detection_box(segmentation, _ball_ids(model))
-    noise = render.DetectorNoise(jitter=0.2)
+    exact = detector.detection_box(segmentation, _ball_ids(model))
+    noise = detector.DetectorNoise(jitter=0.2)
 
     def jittered(seed):
         random = np.random.RandomState(seed)
         return [
-            render.detection_box(segmentation, _ball_ids(model), noise, random) for _ in range(20)
+            detector.detection_box(segmentation, _ball_ids(model), noise, random) for _ in range(20)
         ]
 
     first, again = jittered(5), jittered(5)
@@ -161,7 +163,9 @@ def test_detector_noise_needs_a_random_generator(model, data, renderer):
     _place(model, data, ball=(2.0, 0.0, 2.0))
     segmentation = renderer.segmentation(data, "eye", hidden_groups=(2,))
     with pytest.raises(ValueError, match="random"):
-        render.detection_box(segmentation, _ball_ids(model), render.DetectorNoise(miss_rate=0.5))
+        detector.detection_box(
+            segmentation, _ball_ids(model), detector.DetectorNoise(miss_rate=0.5)
+        )
 
 
 @pytest.mark.parametrize(
@@ -169,7 +173,7 @@ def test_detector_noise_needs_a_random_generator(model, data, renderer):
 )
 def test_detector_noise_rejects_bad_values(field, value):
     with pytest.raises(ValueError, match=field):
-        render.DetectorNoise(**{field: value})
+        detector.DetectorNoise(**{field: value})
 
 
 # -- Drawing the detection. ---------------------------------------------------------------------
@@ -178,7 +182,7 @@ def test_detector_noise_rejects_bad_values(field, value):
 @pytest.mark.parametrize("box", [(10, 20, 15, 25), (30, 10, 60, 40), (0, 50, 12, 84)])
 def test_detection_fills_the_box_with_far_and_draws_rings_at_zero(box):
     depth = np.full(SIZE, 7.0, np.float32)
-    drawn = render.draw_detection(depth, box, fill=20.0, ring=0.0)
+    drawn = detector.draw_detection(depth, box, fill=20.0, ring=0.0)
     top, left, bottom, right = box
     inside = drawn[top:bottom, left:right]
     assert set(np.unique(inside)) == {0.0, 20.0}
@@ -190,7 +194,7 @@ def test_detection_fills_the_box_with_far_and_draws_rings_at_zero(box):
 
 @pytest.mark.parametrize("size", [12, 24, 40])
 def test_dartboard_is_symmetric_with_a_bullseye(size):
-    inside, rings = render.dartboard_mask((0, 0, size, size), size, size)
+    inside, rings = detector.dartboard_mask((0, 0, size, size), size, size)
     assert inside.all()
     np.testing.assert_array_equal(rings, rings[::-1])
     np.testing.assert_array_equal(rings, rings[:, ::-1])
@@ -203,7 +207,7 @@ def test_dartboard_is_symmetric_with_a_bullseye(size):
 
 def test_no_detection_draws_nothing():
     depth = np.full(SIZE, 3.0, np.float32)
-    np.testing.assert_array_equal(render.draw_detection(depth, None, fill=20.0), depth)
+    np.testing.assert_array_equal(detector.draw_detection(depth, None, fill=20.0), depth)
 
 
 # -- Geofence grid. ----------------------------------------------------------------------------
@@ -220,7 +224,7 @@ def _grid(model, data, margin, face="front"):
         low[2] = 2.0 - margin
     _place(model, data, ball=(0.0, 30.0, 2.0))
     position = data.cam_xpos[model.camera("eye").id]
-    return render.geofence_grid(model, data, "eye", *SIZE, low, high, position, reach=1.0)
+    return sensing.geofence_grid(model, data, "eye", *SIZE, low, high, position, reach=1.0)
 
 
 @pytest.mark.parametrize("face", ["front", "top", "bottom"])

@@ -36,7 +36,9 @@ def test_wheel_puts_every_package_under_mjland(wheel_names):
         "mjland/models/common/visual.xml",
         "mjland/models/quadrotor/quadrotor.xml",
         "mjland/models/quadrotor/README.md",
-        "mjland/tasks/ship_landing.py",
+        "mjland/tasks/ship_landing/worlds.py",
+        "mjland/tasks/base.py",
+        "mjland/sim/airframe.py",
         "mjland/train/__init__.py",
     ],
 )

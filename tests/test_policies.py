@@ -10,8 +10,9 @@ import pytest
 import torch
 
 import mjland
-from mjland import controllers, policies
+from mjland import policies
 from mjland.policies import PolicyError
+from mjland.tasks.ship_landing.baseline import VerticalLandingPID
 
 _TASK = "ship_landing/vertical"
 
@@ -21,21 +22,26 @@ def _observation():
     return env.reset().observation
 
 
+def _inputs(observation):
+    return [torch.as_tensor(value) for value in observation.values()]
+
+
 def _mlp_checkpoint(path, seed=0, kind="continuous"):
     torch.manual_seed(seed)
-    keys = list(_observation())
-    sizes = [6, 16, 1 if kind == "continuous" else 3]
-    network = policies.build_mlp(sizes, "tanh")
+    observation = _observation()
+    spec = {
+        "inputs": [[key, list(value.shape), 1.0] for key, value in observation.items()],
+        "hidden": [16],
+        "activation": "tanh",
+        "outputs": 1 if kind == "continuous" else 3,
+    }
+    network = policies.build_network(spec)
     action = {"kind": "continuous", "low": [-1.0], "high": [1.0]}
     if kind == "discrete":
         action = {"kind": "discrete"}
     metadata = {
         "task": _TASK,
-        "policy": {
-            "observation_keys": keys,
-            "network": {"sizes": sizes, "activation": "tanh"},
-            "action": action,
-        },
+        "policy": {"observation_keys": list(observation), "network": spec, "action": action},
     }
     tensors = {f"policy.{k}": v for k, v in network.state_dict().items()}
     tensors["critic.weight"] = torch.zeros(2, 2)
@@ -43,8 +49,8 @@ def _mlp_checkpoint(path, seed=0, kind="continuous"):
 
 
 def test_baseline_names_resolve_to_the_tasks_controller():
-    assert isinstance(policies.resolve("pid", _TASK), controllers.VerticalLandingPID)
-    assert isinstance(policies.resolve("scripted", _TASK), controllers.VerticalLandingPID)
+    assert isinstance(policies.resolve("pid", _TASK), VerticalLandingPID)
+    assert isinstance(policies.resolve("scripted", _TASK), VerticalLandingPID)
 
 
 def test_random_policy_is_reproducible_per_episode_seed():
@@ -68,24 +74,19 @@ def test_checkpoint_round_trip_keeps_tensors_metadata_and_greedy_actions(tmp_pat
     path, network = _mlp_checkpoint(tmp_path / "policy.safetensors")
     tensors, metadata = policies.load_checkpoint(path)
     assert metadata["task"] == _TASK
-    torch.testing.assert_close(tensors["policy.0.weight"], network.state_dict()["0.weight"])
+    weight = "mlp.0.weight"
+    torch.testing.assert_close(tensors[f"policy.{weight}"], network.state_dict()[weight])
     policy = policies.resolve(str(path), _TASK)
     observation = _observation()
-    flat = torch.as_tensor(
-        np.concatenate([np.ravel(v) for v in observation.values()]), dtype=torch.float32
-    )
-    expected = np.tanh(network(flat).detach().numpy())
+    expected = np.tanh(network(*_inputs(observation)).detach().numpy())
     np.testing.assert_allclose(policy(observation), expected, rtol=1e-6)
 
 
 def test_discrete_checkpoint_acts_with_argmax(tmp_path):
     path, network = _mlp_checkpoint(tmp_path / "q.safetensors", kind="discrete")
     observation = _observation()
-    flat = torch.as_tensor(
-        np.concatenate([np.ravel(v) for v in observation.values()]), dtype=torch.float32
-    )
     action = policies.resolve(str(path), _TASK)(observation)
-    assert int(action) == int(torch.argmax(network(flat)))
+    assert int(action) == int(torch.argmax(network(*_inputs(observation))))
 
 
 def test_checkpoint_file_holds_no_pickle(tmp_path):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from mjland import render
+from mjland.render import backend
 
 try:
     BACKEND = render.select_backend()
@@ -64,8 +65,8 @@ def clean_backend_env(monkeypatch):
     """Unsets the GL variables and the probe cache, so select_backend starts from scratch."""
     monkeypatch.delenv("MUJOCO_GL", raising=False)
     monkeypatch.delenv("PYOPENGL_PLATFORM", raising=False)
-    monkeypatch.setattr(render, "_probe_results", {})
-    monkeypatch.setattr(render, "_preselected", None)
+    monkeypatch.setattr(backend, "_probe_results", {})
+    monkeypatch.setattr(backend, "_preselected", None)
     return monkeypatch
 
 
@@ -200,7 +201,7 @@ def test_panel_places_frames_side_by_side_with_separators(renderer, data):
     rgb = renderer.rgb(data, "eye")
     depth = render.depth_to_rgb(renderer.depth(data, "eye"), far=10.0)
     tiled = render.panel([rgb, depth])
-    assert tiled.shape == (rgb.shape[0], 2 * rgb.shape[1] + render._PANEL_SEPARATOR_PX, 3)
+    assert tiled.shape == (rgb.shape[0], 2 * rgb.shape[1] + render.PANEL_SEPARATOR_PX, 3)
     np.testing.assert_array_equal(tiled[:, : rgb.shape[1]], rgb)
     np.testing.assert_array_equal(tiled[:, -rgb.shape[1] :], depth)
 
@@ -208,8 +209,8 @@ def test_panel_places_frames_side_by_side_with_separators(renderer, data):
 def test_panel_labels_add_a_strip_above_each_frame():
     frames = [np.zeros((40, 60, 3), np.uint8), np.zeros((40, 30, 3), np.uint8)]
     tiled = render.panel(frames, labels=["rgb", "depth"])
-    assert tiled.shape == (40 + render._LABEL_STRIP_PX, 90 + render._PANEL_SEPARATOR_PX, 3)
-    assert tiled[: render._LABEL_STRIP_PX, :60].max() > 128  # some white text was drawn
+    assert tiled.shape == (40 + render.LABEL_STRIP_PX, 90 + render.PANEL_SEPARATOR_PX, 3)
+    assert tiled[: render.LABEL_STRIP_PX, :60].max() > 128  # some white text was drawn
 
 
 def test_panel_rejects_unequal_heights_and_raw_depth():
@@ -270,13 +271,13 @@ def test_write_png_round_trips_an_image(tmp_path):
 
 def test_select_backend_respects_a_preset_mujoco_gl(clean_backend_env):
     clean_backend_env.setenv("MUJOCO_GL", "glfw")
-    clean_backend_env.setattr(render, "_PROBES", {})  # a preset value must not be second-guessed
+    clean_backend_env.setattr(backend, "_PROBES", {})  # a preset value must not be second-guessed
     assert render.select_backend() == "glfw"
 
 
 def test_select_backend_checks_a_preset_headless_backend(clean_backend_env):
     clean_backend_env.setenv("MUJOCO_GL", "OSMesa")
-    clean_backend_env.setattr(render, "_PROBES", {"osmesa": lambda: "libOSMesa.so.8 not found"})
+    clean_backend_env.setattr(backend, "_PROBES", {"osmesa": lambda: "libOSMesa.so.8 not found"})
     with pytest.raises(render.RenderBackendError, match="libosmesa6"):
         render.select_backend()
 
@@ -289,7 +290,7 @@ def test_select_backend_rejects_an_unknown_mujoco_gl(clean_backend_env):
 
 def test_select_backend_prefers_egl_then_osmesa(clean_backend_env):
     clean_backend_env.setattr(
-        render, "_PROBES", {"egl": lambda: "no EGL devices", "osmesa": lambda: None}
+        backend, "_PROBES", {"egl": lambda: "no EGL devices", "osmesa": lambda: None}
     )
     assert render.select_backend() == "osmesa"
     assert os.environ["MUJOCO_GL"] == os.environ["PYOPENGL_PLATFORM"] == "osmesa"
@@ -297,7 +298,7 @@ def test_select_backend_prefers_egl_then_osmesa(clean_backend_env):
 
 def test_select_backend_names_the_packages_when_nothing_works(clean_backend_env):
     clean_backend_env.setattr(
-        render, "_PROBES", {"egl": lambda: "libEGL.so.1 not found", "osmesa": lambda: "missing"}
+        backend, "_PROBES", {"egl": lambda: "libEGL.so.1 not found", "osmesa": lambda: "missing"}
     )
     with pytest.raises(render.RenderBackendError) as raised:
         render.select_backend()
@@ -309,7 +310,7 @@ def test_select_backend_names_the_packages_when_nothing_works(clean_backend_env)
 def test_select_backend_refuses_a_conflicting_pyopengl_platform(clean_backend_env):
     clean_backend_env.setenv("MUJOCO_GL", "egl")
     clean_backend_env.setenv("PYOPENGL_PLATFORM", "osmesa")
-    clean_backend_env.setattr(render, "_PROBES", {"egl": lambda: None})
+    clean_backend_env.setattr(backend, "_PROBES", {"egl": lambda: None})
     with pytest.raises(render.RenderBackendError, match="PYOPENGL_PLATFORM"):
         render.select_backend()
 
@@ -317,22 +318,22 @@ def test_select_backend_refuses_a_conflicting_pyopengl_platform(clean_backend_en
 def test_preselect_backend_leaves_a_users_choice_alone(clean_backend_env):
     clean_backend_env.setenv("MUJOCO_GL", "osmesa")
     render.preselect_backend()
-    assert os.environ["MUJOCO_GL"] == "osmesa" and render._preselected is None
+    assert os.environ["MUJOCO_GL"] == "osmesa" and backend._preselected is None
 
 
 def test_preselected_backend_still_falls_back_when_it_fails(clean_backend_env):
-    clean_backend_env.setattr(render, "_load_library", lambda names: object())
+    clean_backend_env.setattr(backend, "_load_library", lambda names: object())
     render.preselect_backend()
     assert os.environ["MUJOCO_GL"] == "egl"
     clean_backend_env.setattr(
-        render, "_PROBES", {"egl": lambda: "no EGL devices", "osmesa": lambda: None}
+        backend, "_PROBES", {"egl": lambda: "no EGL devices", "osmesa": lambda: None}
     )
     assert render.select_backend() == "osmesa"
 
 
 def test_select_backend_probes_once(clean_backend_env):
     calls = []
-    clean_backend_env.setattr(render, "_PROBES", {"egl": lambda: calls.append("egl")})
+    clean_backend_env.setattr(backend, "_PROBES", {"egl": lambda: calls.append("egl")})
     for _ in range(3):
         clean_backend_env.delenv("MUJOCO_GL", raising=False)
         assert render.select_backend() == "egl"

@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 import mjland
-from mjland import controllers, evaluate
-from mjland.tasks import common, rocket
+from mjland import evaluation, tasks
+from mjland.tasks import base
+from mjland.tasks.rocket import worlds as rocket
 
 _G = 9.8  # (m/s^2) the scene's gravity (the paper's)
 _T_MAX = 30.0  # (N) the paper's main thrust
-_MASS = 1.5  # (kg) DESIGN.md 3.2
+_MASS = 1.5  # (kg) models/rocket/README.md
 _ROCKET_DOFS = {"discrete": 3, "gimbal": 3, "gimbal_3d": 6}  # x, z, pitch | free joint
 _FULL_THRUST = {
     "discrete": np.array(3),
@@ -264,7 +265,7 @@ def test_shaped_reward_terms_equal_eq4_on_hand_computed_states(
     position, velocity, reason, expected
 ):
     sensors = _sensors(position, velocity)
-    index = np.array([common.REASON_INDEX[reason]])
+    index = np.array([base.REASON_INDEX[reason]])
     assert rocket.reward("shaped", sensors, index)[0] == pytest.approx(expected)
     delta = {"landed": 500.0, "crashed": -200.0, "out_of_bounds": -200.0}.get(reason, 0.0)
     assert rocket.reward("plain", sensors, index)[0] == pytest.approx(delta)
@@ -277,7 +278,7 @@ def _eq4(observation) -> float:
 
 def test_shaped_reward_matches_eq4_from_the_observation():
     env = mjland.load("rocket", "discrete", {"random": 3})
-    policy = controllers.BASELINES[("rocket", "discrete")]()
+    policy = tasks.baseline("rocket", "discrete")
     time_step = env.reset()
     policy.reset(env, 3)
     for _ in range(100):
@@ -296,7 +297,7 @@ def test_shaped_reward_matches_eq4_from_the_observation():
 @pytest.mark.parametrize("kind", ["plain", "shaped"])
 def test_terminal_bonus_or_penalty_fires_exactly_once(pilot, reason, delta, kind):
     env = mjland.load("rocket", "discrete", {"random": 1, "reward": kind})
-    policy = controllers.BASELINES[("rocket", "discrete")]()
+    policy = tasks.baseline("rocket", "discrete")
     time_step = env.reset()
     policy.reset(env, 1)
     bonuses = []
@@ -334,5 +335,5 @@ def test_bad_task_kwargs_raise_a_clear_error(kwargs):
 
 @pytest.mark.parametrize("task", ["discrete", "gimbal", "gimbal_3d"])
 def test_scripted_pilot_lands_at_least_90_percent_of_40_episodes(task):
-    report = evaluate.evaluate(f"rocket/{task}", "scripted", episodes=40, seed=100)
+    report = evaluation.evaluate(f"rocket/{task}", "scripted", episodes=40, seed=100)
     assert report["success_rate"] >= 0.9, report["outcomes"]

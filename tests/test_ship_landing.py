@@ -9,9 +9,12 @@ import numpy as np
 import pytest
 
 import mjland
-from mjland import controllers, evaluate
+from mjland import evaluation
 from mjland.models import scene_path
-from mjland.tasks import common, ship_landing
+from mjland.sim.airframe import Airframe
+from mjland.tasks import base
+from mjland.tasks.ship_landing import baseline, physics, worlds
+from mjland.tasks.ship_landing.config import Config
 
 _G = 9.81  # (m/s^2)
 _ROTORS = ("thrust_front_left", "thrust_front_right", "thrust_rear_right", "thrust_rear_left")
@@ -157,12 +160,12 @@ def _state(**overrides):
     ids=["slow", "fast", "drift_ok", "drift", "deck_rising", "tilted", "tilt_ok", "foot_off"],
 )
 def test_touchdown_is_landed_only_within_every_limit(overrides, success):
-    metrics = ship_landing.touchdown_metrics(_state(**overrides))
+    metrics = worlds.touchdown_metrics(_state(**overrides))
     assert bool(metrics["success"][0]) is success
 
 
 def test_touchdown_metrics_report_relative_speeds():
-    metrics = ship_landing.touchdown_metrics(
+    metrics = worlds.touchdown_metrics(
         _state(linear_velocity=[[0.3, 0.4, -0.2]], deck_velocity=[[0.0, 0.0, 0.6]])
     )
     assert metrics["touchdown_vz_rel_mps"][0] == pytest.approx(0.8)
@@ -170,15 +173,15 @@ def test_touchdown_metrics_report_relative_speeds():
 
 
 def _reason(name):
-    return np.array([common.REASON_INDEX[name]])
+    return np.array([base.REASON_INDEX[name]])
 
 
 def test_sparse_reward_pays_only_at_the_end():
     state = _state()
     nan = np.array([np.nan])
-    assert ship_landing.reward("sparse", state, _reason("running"), nan)[0] == 0.0
-    assert ship_landing.reward("sparse", state, _reason("landed"), nan)[0] == 100.0
-    assert ship_landing.reward("sparse", state, _reason("crashed"), np.array([2.0]))[0] == -100.0
+    assert worlds.reward("sparse", state, _reason("running"), nan)[0] == 0.0
+    assert worlds.reward("sparse", state, _reason("landed"), nan)[0] == 100.0
+    assert worlds.reward("sparse", state, _reason("crashed"), np.array([2.0]))[0] == -100.0
 
 
 def test_distance_reward_prefers_lower_and_punishes_hard_crashes_harder():
@@ -186,19 +189,19 @@ def test_distance_reward_prefers_lower_and_punishes_hard_crashes_harder():
     high = _state(altimeter=[[10.085]])
     low = _state(altimeter=[[2.085]])
     assert (
-        ship_landing.reward("distance", low, _reason("running"), nan)[0]
-        > (ship_landing.reward("distance", high, _reason("running"), nan)[0])
+        worlds.reward("distance", low, _reason("running"), nan)[0]
+        > (worlds.reward("distance", high, _reason("running"), nan)[0])
     )
-    soft = ship_landing.reward("distance", low, _reason("crashed"), np.array([1.2]))[0]
-    hard = ship_landing.reward("distance", low, _reason("crashed"), np.array([4.0]))[0]
+    soft = worlds.reward("distance", low, _reason("crashed"), np.array([1.2]))[0]
+    hard = worlds.reward("distance", low, _reason("crashed"), np.array([4.0]))[0]
     assert hard < soft < -100.0
-    scaled = ship_landing.reward("scaled", low, _reason("crashed"), np.array([4.0]))[0]
+    scaled = worlds.reward("scaled", low, _reason("crashed"), np.array([4.0]))[0]
     assert scaled == pytest.approx(hard / 100.0)
 
 
 def test_distance_shaping_is_minus_point_01_per_metre_of_clearance():
     state = _state(altimeter=[[10.085]])
-    value = ship_landing.reward("distance", state, _reason("running"), np.array([np.nan]))[0]
+    value = worlds.reward("distance", state, _reason("running"), np.array([np.nan]))[0]
     assert value == pytest.approx(-0.01 * 10.0)
 
 
@@ -237,7 +240,7 @@ def test_unknown_reward_names_the_choices():
 
 
 def test_pid_lands_in_95_percent_of_40_episodes_over_sea_states_0_to_6():
-    report = evaluate.evaluate("ship_landing/vertical", "pid", episodes=40, seed=1000)
+    report = evaluation.evaluate("ship_landing/vertical", "pid", episodes=40, seed=1000)
     assert report["success_rate"] >= 0.95, report["outcomes"]
     sea_states = collections.Counter(row["sea_state"] for row in report["per_episode"])
     assert set(sea_states) <= set(range(7)) and len(sea_states) >= 5
@@ -245,8 +248,8 @@ def test_pid_lands_in_95_percent_of_40_episodes_over_sea_states_0_to_6():
 
 def test_pid_touchdown_is_gentle_relative_to_the_deck():
     env = mjland.load("ship_landing", "vertical", {"random": 5, "sea_state": 5})
-    policy = controllers.VerticalLandingPID()
-    episode = evaluate.run_episode(env, policy, seed=5)
+    policy = baseline.VerticalLandingPID()
+    episode = evaluation.run_episode(env, policy, seed=5)
     outcome = episode["outcome"]
     assert outcome["reason"] == "landed"
     assert outcome["touchdown_vz_rel_mps"] < 0.6
@@ -293,8 +296,9 @@ def test_rate_loop_tracks_yaw_rate_commands_of_both_signs(sign):
 
 
 def test_rotor_mix_of_a_roll_torque_raises_the_left_rotors():
-    thrust = ship_landing.rotor_thrusts(
-        np.array([3.0]), np.array([[1.0, 0.0, 0.0]]), np.zeros((1, 3)), np.ones(3) * 0.02
+    airframe = Airframe.from_model(physics.compiled_model(Config(free_flight=True)))
+    thrust = worlds.rotor_thrusts(
+        airframe, np.array([3.0]), np.array([[1.0, 0.0, 0.0]]), np.zeros((1, 3))
     )[0]
     front_left, front_right, rear_right, rear_left = thrust
     assert front_left == rear_left > 3.0 > front_right == rear_right
@@ -349,7 +353,7 @@ def test_full_pid_lands_in_90_percent_of_40_episodes_over_sea_states_0_to_5():
     successes = 0
     for sea_state in range(6):
         episodes = 7 if sea_state < 4 else 6  # 7 * 4 + 6 * 2 = 40
-        report = evaluate.evaluate(
+        report = evaluation.evaluate(
             "ship_landing/full", "pid", episodes, seed=2000 + 100 * sea_state,
             task_kwargs={"sea_state": sea_state},
         )  # fmt: skip

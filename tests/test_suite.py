@@ -13,8 +13,8 @@ from absl.testing import absltest
 from dm_env import specs, test_utils
 
 import mjland
-from mjland import controllers, tasks
-from mjland.gym_env import gym_id
+from mjland import tasks
+from mjland.envs.gymnasium_env import gym_id
 
 ALL_TASKS = mjland.ALL_TASKS
 TASK_IDS = [f"{domain}/{task}" for domain, task in ALL_TASKS]
@@ -80,7 +80,7 @@ del _case
 def test_names_are_snake_case_and_factories_named_after_tasks(name):
     domain, task = name.split("/")
     assert re.fullmatch(r"[a-z][a-z0-9_]*", domain) and re.fullmatch(r"[a-z][a-z0-9_]*", task)
-    assert tasks.DOMAINS[domain].SUITE[task].__name__ == task
+    assert tasks.DOMAINS[domain].suite[task].__name__ == task
 
 
 @pytest.mark.parametrize("name", TASK_IDS)
@@ -166,7 +166,7 @@ def test_rollout_raises_no_mujoco_warning(name):
 def test_baseline_episode_ends_in_a_terminal_with_discount_zero(name):
     domain, task = name.split("/")
     env = _load(domain, task, seed=0)
-    policy = controllers.BASELINES[(domain, task)]()
+    policy = tasks.baseline(domain, task)
     time_step = env.reset()
     policy.reset(env, 0)
     while not time_step.last():
@@ -181,7 +181,7 @@ def test_time_limit_ends_with_discount_one_and_timeout(name):
     domain, task = name.split("/")
     env = _load(domain, task, seed=0, time_limit=_SHORT_LIMIT)
     time_step = env.reset()
-    policy = controllers.BASELINES[(domain, task)]()
+    policy = tasks.baseline(domain, task)
     policy.reset(env, 0)
     while not time_step.last():
         time_step = env.step(policy(time_step.observation))
@@ -213,7 +213,7 @@ def test_gymnasium_final_info_carries_outcome_and_is_success(name):
     terminated = truncated = False
     while not (terminated or truncated):
         _, _, terminated, truncated, info = env.step(env.action_space.sample())
-    assert info["outcome"]["reason"] in tasks.common.REASONS
+    assert info["outcome"]["reason"] in tasks.base.REASONS
     assert info["is_success"] == info["outcome"]["success"]
     env.close()
 
@@ -260,7 +260,7 @@ def test_torchrl_time_limit_is_truncated_not_terminated(name):
 def test_a_terminal_on_the_last_allowed_step_stays_terminal(name):
     domain, task = name.split("/")
     probe = _load(domain, task, seed=0)
-    policy = controllers.BASELINES[(domain, task)]()
+    policy = tasks.baseline(domain, task)
     time_step = probe.reset()
     policy.reset(probe, 0)
     steps = 0

@@ -13,7 +13,8 @@ import yaml
 from tensordict import TensorDict
 
 from mjland import cli, policies
-from mjland.train import common, dqn
+from mjland.train import checkpoints, collect, config, dqn, envs, replay, run
+from mjland.train.config import RecipeError, Run, TrainingError
 
 # A few hundred frames and a handful of updates: enough to go through every stage of a run.
 _TINY = [
@@ -44,10 +45,10 @@ _TINY_DDPGFD = ["demonstrations.episodes=1"]
 
 
 def _tiny(recipe: str) -> list[str]:
-    _, cfg = common.load_recipe(recipe)
-    domain = cfg["env"]["task"].split("/")[0]
-    extra = _TINY_DQFD if cfg["algorithm"] == "dqn" and cfg["dqfd"]["enabled"] else []
-    if cfg["algorithm"] == "ddpg" and cfg["demonstrations"]["episodes"]:
+    _, cfg = run.load_recipe(recipe)
+    domain = cfg.env.task.split("/")[0]
+    extra = _TINY_DQFD if cfg.algorithm == "dqn" and cfg.dqfd.enabled else []
+    if cfg.algorithm == "ddpg" and cfg.demonstrations.episodes:
         extra = _TINY_DDPGFD
     return [*_TINY, *_TINY_BY_DOMAIN[domain], *extra]
 
@@ -94,36 +95,47 @@ REQUIRED_RECIPES = (
 
 
 def test_every_required_recipe_ships_and_validates():
-    assert set(REQUIRED_RECIPES) <= set(common.recipe_names())
-    for name in common.recipe_names():
-        _, cfg = common.load_recipe(name)
-        assert cfg["seed"] >= 2**30
-        assert {"env", "collector", "replay_buffer", "optim", "network", "logger", "eval"} <= set(
-            cfg
-        )
+    assert set(REQUIRED_RECIPES) <= set(run.recipe_names())
+    for name in run.recipe_names():
+        _, cfg = run.load_recipe(name)
+        assert cfg.seed >= 2**30
+        sections = {"env", "collector", "replay_buffer", "optim", "network", "logger", "eval"}
+        assert sections <= set(config.to_mapping(cfg))
 
 
 def test_recipe_switches_select_the_dqn_variants():
     flags = {
-        name: common.load_recipe(name)[1]
+        name: run.load_recipe(name)[1]
         for name in ("rocket_discrete_double", "rocket_discrete_dueling", "rocket_discrete_per")
     }
-    assert flags["rocket_discrete_double"]["loss"]["double"]
-    assert flags["rocket_discrete_dueling"]["network"]["dueling"]
-    assert flags["rocket_discrete_per"]["replay_buffer"]["prioritized"]
-    depth = common.load_recipe("intercept_depth_dqn")[1]
-    assert depth["network"]["dueling"] and depth["replay_buffer"]["prioritized"]
-    dqfd = common.load_recipe("intercept_depth_dqfd")[1]
-    assert dqfd["dqfd"]["enabled"] and dqfd["loss"]["n_steps"] == 10
-    assert dqfd["dqfd"]["margin"] == 0.8
+    assert flags["rocket_discrete_double"].loss.double
+    assert flags["rocket_discrete_dueling"].network.dueling
+    assert flags["rocket_discrete_per"].replay_buffer.prioritized
+    depth = run.load_recipe("intercept_depth_dqn")[1]
+    assert depth.network.dueling and depth.replay_buffer.prioritized
+    dqfd = run.load_recipe("intercept_depth_dqfd")[1]
+    assert dqfd.dqfd.enabled and dqfd.loss.n_steps == 10
+    assert dqfd.dqfd.margin == 0.8
+
+
+def test_each_dqn_variant_recipe_is_the_dqn_recipe_with_its_one_switch():
+    plain = config.to_mapping(run.load_recipe("rocket_discrete_dqn")[1])
+    for name, switch in (
+        ("rocket_discrete_double", ("loss", "double")),
+        ("rocket_discrete_dueling", ("network", "dueling")),
+        ("rocket_discrete_per", ("replay_buffer", "prioritized")),
+    ):
+        variant = config.to_mapping(run.load_recipe(name)[1])
+        variant[switch[0]][switch[1]] = False
+        assert variant == plain, name
 
 
 @pytest.mark.parametrize(
     "preset, sizes", [("V1", [128, 128]), ("V2", [256, 256]), ("V4", [512, 256, 128])]
 )
 def test_network_presets_are_the_rocket_papers_sizes(preset, sizes):
-    _, cfg = common.load_recipe("rocket_discrete_dqn", [f"network.hidden={preset}"])
-    assert common.hidden_sizes(cfg["network"]["hidden"]) == sizes
+    _, cfg = run.load_recipe("rocket_discrete_dqn", [f"network.hidden={preset}"])
+    assert config.hidden_sizes(cfg.network.hidden) == sizes
 
 
 @pytest.mark.parametrize(
@@ -136,7 +148,10 @@ def test_network_presets_are_the_rocket_papers_sizes(preset, sizes):
         ),
         (["train", "rocket_discrete_dqn", "optim.lr=fast"], "optim.lr must be a number"),
         (["train", "rocket_discrete_dqn", "collector.total_frames=1.5"], "must be an integer"),
-        (["train", "rocket_discrete_dqn", "loss.double=maybe"], "loss.double must be a bool"),
+        (
+            ["train", "rocket_discrete_dqn", "loss.double=maybe"],
+            "loss.double must be true or false",
+        ),
         (["train", "rocket_discrete_dqn", "network.hidden=V9"], "network.hidden must be"),
         (["train", "rocket_discrete_dqn", "collector.backend=mpi"], "one of local, ray"),
         (["train", "rocket_discrete_dqn", "seed=7"], "seed must be >= 2**30"),
@@ -168,7 +183,7 @@ def test_recipe_trains_on_a_tiny_budget_and_its_policy_evaluates(recipe, tmp_pat
     assert _scalars(run_dir, "eval/success_rate")
     _, metadata = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
     assert metadata["frames"] == frames and metadata["task"] == saved["env"]["task"]
-    assert metadata["task_hash"] and metadata["versions"]["torchrl"]
+    assert metadata["fingerprint"] and metadata["versions"]["torchrl"]
     task = saved["env"]["task"]
     policy = str(run_dir / "policy.safetensors")
     status = cli.main(["eval", task, "--policy", policy, "--episodes", "1", "--seed", "3"])
@@ -265,15 +280,15 @@ def test_runs_keep_their_best_policy_by_the_eval_seeds(tmp_path, capsys):
 
 
 def test_input_scales_enter_the_network_spec_and_bad_ones_are_refused():
-    inputs = common.network_inputs("rocket/discrete", {"rocket": [1, 2, 3, 4, 5, 6], "pad": 0.5})
+    inputs = envs.network_inputs("rocket/discrete", {"rocket": [1, 2, 3, 4, 5, 6], "pad": 0.5})
     assert dict((key, scale) for key, _, scale in inputs) == {
         "rocket": [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
         "pad": 0.5,
     }
-    with pytest.raises(common.RecipeError, match="not observations"):
-        common.network_inputs("rocket/discrete", {"altitude": 0.1})
-    with pytest.raises(common.RecipeError, match="has 2 factors"):
-        common.network_inputs("rocket/discrete", {"rocket": [1.0, 2.0]})
+    with pytest.raises(RecipeError, match="not observations"):
+        envs.network_inputs("rocket/discrete", {"altitude": 0.1})
+    with pytest.raises(RecipeError, match="has 2 factors"):
+        envs.network_inputs("rocket/discrete", {"rocket": [1.0, 2.0]})
 
 
 def test_resume_continues_frames_optimizer_and_buffer(tmp_path, capsys):
@@ -364,15 +379,15 @@ def test_training_state_packs_optimizer_and_rng_without_pickle():
     optimizer = torch.optim.Adam([parameter], lr=1e-3)
     parameter.grad = torch.ones(3)
     optimizer.step()
-    state = {"optim": optimizer.state_dict(), "rng": common.rng_states()}
+    state = {"optim": optimizer.state_dict(), "rng": checkpoints.rng_states()}
     encoded, tensors = policies.pack_state(state, "state")
     restored = policies.unpack_state(encoded, tensors)
     fresh = torch.optim.Adam([torch.nn.Parameter(torch.ones(3))], lr=1e-3)
     fresh.load_state_dict(restored["optim"])
     torch.testing.assert_close(fresh.state_dict()["state"][0]["exp_avg"], torch.full((3,), 0.1))
-    common.set_rng_states(restored["rng"])
+    checkpoints.set_rng_states(restored["rng"])
     first = torch.rand(4)
-    common.set_rng_states(restored["rng"])
+    checkpoints.set_rng_states(restored["rng"])
     torch.testing.assert_close(torch.rand(4), first)
 
 
@@ -424,8 +439,7 @@ def test_nstep_returns_stop_at_a_terminal_and_carry_its_flag():
 
 
 def test_demonstrations_are_never_evicted(tmp_path):
-    run = common.Run("test", _buffer_cfg(size=10, prioritized=False), tmp_path, torch.device("cpu"))
-    buffer = common.make_replay_buffer(run)
+    buffer = replay.make_replay_buffer(_buffer_cfg(size=10, prioritized=False))
     buffer.extend(TensorDict({"x": torch.full((4,), -1.0)}, [4]))
     buffer.writer.protected = 4
     for start in range(0, 40, 5):
@@ -436,47 +450,36 @@ def test_demonstrations_are_never_evicted(tmp_path):
 
 
 def _buffer_cfg(size, prioritized):
-    return {
-        "replay_buffer": {
-            "size": size,
-            "batch_size": 4,
-            "prioritized": prioritized,
-            "alpha": 0.6,
-            "beta": 0.4,
-            "priority_eps": 1e-6,
-            "checkpoint": True,
-        }
-    }
+    return config.ReplayBuffer(size=size, batch_size=4, prioritized=prioritized)
 
 
 def test_prioritized_replay_updates_priorities_with_a_demonstration_bonus(tmp_path):
-    run = common.Run("test", _buffer_cfg(size=16, prioritized=True), tmp_path, torch.device("cpu"))
-    buffer = common.make_replay_buffer(run)
+    cfg = _buffer_cfg(size=16, prioritized=True)
+    buffer = replay.make_replay_buffer(cfg)
     demo = torch.tensor([True] * 4 + [False] * 12)[:, None]
     buffer.extend(TensorDict({"x": torch.arange(16.0), "demo": demo}, [16]))
     sample = buffer.storage.get(torch.arange(16))
     before = torch.as_tensor(buffer.sampler._sum_tree[torch.arange(16)])
     td_error = torch.linspace(0.0, 3.0, 16)
-    common.update_priorities(buffer, sample, td_error, bonus=1.0)
+    replay.update_priorities(buffer, sample, td_error, bonus=1.0)
     after = torch.as_tensor(buffer.sampler._sum_tree[torch.arange(16)])
     assert not torch.allclose(before, after)
     expected = (td_error + demo.reshape(-1).float() + 1e-6) ** 0.6
     torch.testing.assert_close(after, expected, rtol=1e-4, atol=1e-5)
     # and the buffer round-trips through its pickle-free file
-    common.save_buffer(buffer, tmp_path / "buffer.safetensors")
-    restored = common.make_replay_buffer(run)
-    common.load_buffer(restored, tmp_path / "buffer.safetensors")
+    replay.save_buffer(buffer, tmp_path / "buffer.safetensors")
+    restored = replay.make_replay_buffer(cfg)
+    replay.load_buffer(restored, tmp_path / "buffer.safetensors")
     torch.testing.assert_close(torch.as_tensor(restored.sampler._sum_tree[torch.arange(16)]), after)
     assert restored.storage.get(torch.arange(16))["x"].tolist() == list(range(16))
 
 
 def test_demonstrations_come_from_the_baseline_in_the_training_layout(tmp_path):
-    cfg = common.load_recipe("rocket_discrete_dqn", ["dqfd.enabled=true", "loss.n_steps=10"])[1]
-    run = common.Run("test", cfg, tmp_path, torch.device("cpu"))
-    env = common.make_env(cfg["env"], cfg["seed"])
-    spec = env.action_spec_unbatched
-    keys = [entry[0] for entry in common.network_inputs("rocket/discrete")]
-    demos = dqn.collect_demonstrations(run, 1, keys, spec)
+    overrides = ["dqfd.enabled=true", "loss.n_steps=10", "dqfd.demo_episodes=1"]
+    cfg = run.load_recipe("rocket_discrete_dqn", overrides)[1]
+    learner = dqn.Learner(Run("test", cfg, tmp_path, torch.device("cpu")))
+    spec = learner.action_spec
+    demos = learner.demonstrations()
     assert demos["demo"].all() and demos["action"].sum(-1).eq(1).all()
     assert demos["action"].dtype == spec.dtype and demos["rocket"].dtype == torch.float32
     assert bool(demos["next", "done"][-1]) and not demos["next", "done"][:-1].any()
@@ -501,32 +504,28 @@ def _ray_run(tmp_path):
         "collector.num_workers=2",
         "collector.timeout_s=60.0",
     ]
-    return common.start_run("rocket_discrete_dqn", overrides, out=tmp_path / "run")
+    return run.start_run("rocket_discrete_dqn", overrides, out=tmp_path / "run")
 
 
-def _exploring_policy(run):
-    spec = common.make_env(run.cfg["env"], run.cfg["seed"]).action_spec_unbatched
-    network_spec = dqn.network_spec(run, spec.shape[-1])
-    network = policies.build_network(network_spec)
-    keys = [entry[0] for entry in network_spec["inputs"]]
-    return dqn.make_policy(run, network, keys, spec)[2]
+def _exploring_policy(ray_run):
+    return dqn.Learner(ray_run).policy
 
 
 @pytest.fixture(scope="module")
 def two_ray_workers(local_ray, tmp_path_factory):
     """A RayCollector over two local workers, shared below (its actors are slow to start)."""
-    run = _ray_run(tmp_path_factory.mktemp("ray"))
-    policy = _exploring_policy(run)
-    collector, _ = common.make_collector(run, policy, run.cfg["seed"], total_frames=10**9)
-    yield run, collector, common.batches(collector, 60.0)
-    common.shutdown(collector)
+    ray_run = _ray_run(tmp_path_factory.mktemp("ray"))
+    policy = _exploring_policy(ray_run)
+    collector, _ = collect.make_collector(ray_run, policy, ray_run.cfg.seed, total_frames=10**9)
+    yield ray_run, collector, collect.batches(collector, 60.0)
+    collect.shutdown(collector)
 
 
 def test_local_ray_collects_from_two_workers(two_ray_workers):
-    run, collector, batches = two_ray_workers
-    seed, num_envs = run.cfg["seed"], run.cfg["env"]["num_envs"]
+    ray_run, collector, batches = two_ray_workers
+    seed, num_envs = ray_run.cfg.seed, ray_run.cfg.env.num_envs
     starts = {
-        k: common.make_env(run.cfg["env"], seed + k * num_envs).reset()["rocket"] for k in range(2)
+        k: envs.make_env(ray_run.cfg.env, seed + k * num_envs).reset()["rocket"] for k in range(2)
     }
     assert len(collector.remote_collectors) == 2
     seen = set()
@@ -542,7 +541,7 @@ def test_a_killed_ray_worker_fails_training_with_a_clear_message(local_ray, two_
     next(batches)
     local_ray.kill(collector.remote_collectors[0])
     started = time.monotonic()
-    with pytest.raises(common.TrainingError, match="Ray collection failed: a worker died"):
+    with pytest.raises(TrainingError, match="Ray collection failed: a worker died"):
         for _ in range(1000):
             next(batches)
     assert time.monotonic() - started < 60.0
@@ -575,3 +574,26 @@ def test_training_runs_on_cuda_when_present(tmp_path, capsys):
     assert cli.main([*argv, "--out", str(run_dir)]) == 0
     capsys.readouterr()
     assert (run_dir / "policy.safetensors").is_file()
+
+
+# -- TorchRL internals the replay buffer's file depends on. -----------------------------------
+
+
+@pytest.mark.parametrize(
+    "cls, names", list(replay.TORCHRL_INTERNALS.items()), ids=lambda v: getattr(v, "__name__", "")
+)
+def test_the_torchrl_internals_buffer_files_rely_on_still_exist(cls, names):
+    buffer = replay.make_replay_buffer(_buffer_cfg(size=8, prioritized=True))
+    buffer.extend(TensorDict({"x": torch.arange(4.0)}, [4]))
+    owner = {
+        replay.TensorDictRoundRobinWriter: buffer.writer,
+        replay.LazyTensorStorage: buffer.storage,
+        replay.PrioritizedSampler: buffer.sampler,
+    }[cls]
+    for name in names:
+        assert hasattr(owner, name), f"TorchRL's {cls.__name__} no longer has {name}"
+    if cls is replay.TensorDictRoundRobinWriter:
+        assert isinstance(owner._cursor, int) and owner._write_count == 4
+    if cls is replay.PrioritizedSampler:
+        maximum, where = owner._max_priority
+        assert len(owner._sum_tree) == len(owner._min_tree) == 8 and maximum is not None

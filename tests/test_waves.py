@@ -1,18 +1,18 @@
-"""Specifications of mjland.waves: JONSWAP spectrum, sea-state table, synthesis, deck motion."""
+"""Specifications of mjland.sim.waves: JONSWAP spectrum, sea-state table, synthesis, deck motion."""
 
 import math
 
 import numpy as np
 import pytest
 
-from mjland import waves
+from mjland.sim import waves
 
 THREE_HOURS = 3 * 3600.0  # (s) a standard sea-state duration
 SAMPLE_DT = 0.1  # (s)
 
 
 def dnv_jonswap(omega: float, hs: float, tp: float, gamma: float) -> float:
-    """The DNV-RP-C205 JONSWAP formula as printed in REFERENCE.md, one frequency at a time."""
+    """The DNV-RP-C205 JONSWAP formula as docs/sources.md gives it, one frequency at a time."""
     wp = 2 * math.pi / tp
     s_pm = 5 / 16 * hs**2 * wp**4 * omega**-5 * math.exp(-5 / 4 * (omega / wp) ** -4)
     sigma = 0.07 if omega <= wp else 0.09

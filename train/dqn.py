@@ -8,9 +8,9 @@ prioritized` (TorchRL's PrioritizedSampler; priorities |TD error| + eps), `loss.
 (n-step returns computed per collected batch, see `add_nstep`), and `dqfd.enabled` (Hester et
 al. 2018, as the counter-drone paper uses it):
 
-- demonstrations from the task's baseline controller (mjland.controllers.BASELINES), kept in
-  the first slots of the replay buffer, which the writer never overwrites, and given a
-  priority bonus (`dqfd.priority_bonus`) on top of |TD error|;
+- demonstrations from the task's baseline controller (its Variant's baseline), kept in the
+  first slots of the replay buffer, which the writer never overwrites, and given a priority
+  bonus (`dqfd.priority_bonus`) on top of |TD error|;
 - pre-training on the demonstrations alone (`dqfd.pretrain_updates`) before any collection;
 - the loss J = J_DQ (1-step) + lambda_nstep J_n (n-step, loss.n_steps) + lambda_margin J_E
   + lambda_l2 L2, with the large-margin loss J_E = max_a [Q(s, a) + l(a_E, a)] - Q(s, a_E),
@@ -18,15 +18,15 @@ al. 2018, as the counter-drone paper uses it):
   of a batch only, and L2 the sum of squared network weights.
 
 TD targets bootstrap unless `terminated` (a time limit, `truncated`, bootstraps). Images
-(intercept depth) go through a CNN torso fused with the scalar observations.
+(intercept depth) go through a CNN torso fused with the scalar observations. The defaults
+are the rocket paper's settings (docs/papers.md): a recipe states only what differs.
 """
 
 from __future__ import annotations
 
-import copy
-from typing import Any
+import dataclasses
+from typing import Any, Literal
 
-import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
@@ -34,98 +34,132 @@ from torchrl.modules import EGreedyModule, QValueModule
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 
 from mjland import policies
-from mjland.train import common
-from mjland.train.common import Field
+from mjland.train import envs, loop, replay
+from mjland.train.config import Recipe, RecipeError, Run, doc, hidden_sizes, section
 
-SCHEMA: dict[str, dict[str, Field]] = {
-    "network": {
-        "hidden": Field("hidden", "hidden layer sizes, or a preset V1-V4 (the rocket paper)"),
-        "activation": Field("str", "hidden activation", ("relu", "tanh", "elu")),
-        "input_scales": Field("dict", "factor per observation key, e.g. {position: 0.1}"),
-        "dueling": Field("bool", "dueling head: Q = V + A - mean(A)"),
-        "cnn_channels": Field("ints", "images: channels of each convolution"),
-        "cnn_kernels": Field("ints", "images: kernel size of each convolution"),
-        "cnn_strides": Field("ints", "images: stride of each convolution"),
-    },
-    "exploration": {
-        "eps_start": Field("float", "epsilon-greedy: initial epsilon"),
-        "eps_end": Field("float", "epsilon-greedy: final epsilon"),
-        "annealing_frames": Field("int", "frames over which epsilon decays linearly"),
-    },
-    "loss": {
-        "gamma": Field("float", "discount"),
-        "double": Field("bool", "Double DQN targets"),
-        "n_steps": Field("int", "n-step returns (1: plain TD(0); DQfD uses it for J_n)"),
-        "loss_function": Field("str", "TD loss", ("l2", "smooth_l1")),
-        "target_update": Field("str", "target network update", ("soft", "hard")),
-        "tau": Field("float", "soft update: target += tau (online - target) each update"),
-        "hard_update_interval": Field("int", "hard update: updates between copies"),
-    },
-    "optim": {"lr": Field("float", "Adam learning rate")},
-    "dqfd": {
-        "enabled": Field("bool", "DQfD: demonstrations, pre-training, large-margin loss"),
-        "demo_episodes": Field("int", "baseline episodes recorded as demonstrations"),
-        "pretrain_updates": Field("int", "updates on demonstrations before collecting"),
-        "margin": Field("float", "large-margin l(a_E, a) for a != a_E"),
-        "lambda_nstep": Field("float", "weight of the n-step TD loss J_n"),
-        "lambda_margin": Field("float", "weight of the large-margin loss J_E"),
-        "lambda_l2": Field("float", "weight of the L2 penalty on the network weights"),
-        "priority_bonus": Field("float", "priority added to demonstration transitions"),
-    },
-}
+
+@dataclasses.dataclass
+class Network:
+    """The Q network: an MLP (with CNN torsos for images), optionally a dueling head."""
+
+    hidden: list[int] | str = doc("V4", "hidden layer sizes, or a preset V1-V4 (the rocket paper)")
+    activation: Literal["relu", "tanh", "elu"] = doc("relu", "hidden activation")
+    input_scales: dict = doc({}, "factor per observation key, e.g. {pad: [0.2, 1.0]}")
+    dueling: bool = doc(False, "dueling head: Q = V + A - mean(A)")
+    cnn_channels: list[int] = doc([32, 64, 64], "images: channels of each convolution")
+    cnn_kernels: list[int] = doc([8, 4, 3], "images: kernel size of each convolution")
+    cnn_strides: list[int] = doc([4, 2, 1], "images: stride of each convolution")
+
+
+@dataclasses.dataclass
+class Exploration:
+    """Epsilon-greedy, epsilon decaying linearly over `annealing_frames`."""
+
+    eps_start: float = doc(1.0, "epsilon-greedy: initial epsilon")
+    eps_end: float = doc(0.05, "epsilon-greedy: final epsilon")
+    annealing_frames: int = doc(250000, "frames over which epsilon decays linearly")
+
+
+@dataclasses.dataclass
+class Loss:
+    """TorchRL's DQNLoss and its target network."""
+
+    gamma: float = doc(0.995, "discount")
+    double: bool = doc(False, "Double DQN targets")
+    n_steps: int = doc(1, "n-step returns (1: plain TD(0); DQfD uses it for J_n)")
+    loss_function: Literal["l2", "smooth_l1"] = doc("smooth_l1", "TD loss")
+    target_update: Literal["soft", "hard"] = doc("soft", "target network update")
+    tau: float = doc(0.01, "soft update: target += tau (online - target) each update")
+    hard_update_interval: int = doc(1000, "hard update: updates between copies")
+
+
+@dataclasses.dataclass
+class Optim:
+    """Adam and the updates per collected batch."""
+
+    lr: float = doc(2.5e-4, "Adam learning rate")
+    weight_decay: float = doc(0.0, "Adam weight decay")
+    grad_clip: float = doc(1.0, "global gradient-norm clip (0: none)")
+    updates_per_batch: int = doc(64, "gradient steps per collected batch")
+
+
+@dataclasses.dataclass
+class DQfD:
+    """Deep Q-learning from demonstrations (Hester et al. 2018)."""
+
+    enabled: bool = doc(False, "DQfD: demonstrations, pre-training, large-margin loss")
+    demo_episodes: int = doc(20, "baseline episodes recorded as demonstrations")
+    pretrain_updates: int = doc(1000, "updates on demonstrations before collecting")
+    margin: float = doc(0.8, "large-margin l(a_E, a) for a != a_E")
+    lambda_nstep: float = doc(1.0, "weight of the n-step TD loss J_n")
+    lambda_margin: float = doc(1.0, "weight of the large-margin loss J_E")
+    lambda_l2: float = doc(1e-5, "weight of the L2 penalty on the network weights")
+    priority_bonus: float = doc(1.0, "priority added to demonstration transitions")
+
+
+@dataclasses.dataclass
+class DQNRecipe(Recipe):
+    """A DQN-family recipe: the common sections (their defaults are DQN's) and its own."""
+
+    algorithm: str = doc("dqn", "which loop trains")
+    network: Network = section(Network, "the Q network")
+    exploration: Exploration = section(Exploration, "epsilon-greedy")
+    loss: Loss = section(Loss, "loss")
+    optim: Optim = section(Optim, "optimizer")
+    dqfd: DQfD = section(DQfD, "DQfD")
 
 
 # -- Networks and policy. --------------------------------------------------------------------
 
 
-def network_spec(run: common.Run, num_actions: int) -> dict[str, Any]:
+def network_spec(run: Run, num_actions: int) -> dict[str, Any]:
     """Returns the Q network's spec (mjland.policies.build_network) for a run."""
-    cfg = run.cfg["network"]
+    cfg = run.cfg.network
     return {
-        "inputs": common.network_inputs(run.task, cfg["input_scales"]),
+        "inputs": envs.network_inputs(run.task, cfg.input_scales),
         "cnn": {
-            "channels": cfg["cnn_channels"],
-            "kernels": cfg["cnn_kernels"],
-            "strides": cfg["cnn_strides"],
+            "channels": cfg.cnn_channels,
+            "kernels": cfg.cnn_kernels,
+            "strides": cfg.cnn_strides,
         },
-        "hidden": common.hidden_sizes(cfg["hidden"]),
-        "activation": cfg["activation"],
-        "head": "dueling" if cfg["dueling"] else "linear",
+        "hidden": hidden_sizes(cfg.hidden),
+        "activation": cfg.activation,
+        "head": "dueling" if cfg.dueling else "linear",
         "outputs": num_actions,
     }
 
 
 def make_policy(
-    run: common.Run, network: torch.nn.Module, keys: list[str], action_spec: Any
+    run: Run, network: torch.nn.Module, keys: list[str], action_spec: Any
 ) -> tuple[TensorDictSequential, EGreedyModule, TensorDictSequential]:
     """Returns (greedy actor, epsilon-greedy module, exploring policy)."""
-    cfg = run.cfg["exploration"]
+    cfg = run.cfg.exploration
     value = TensorDictModule(network, in_keys=keys, out_keys=["action_value"])
     actor = TensorDictSequential(value, QValueModule(action_space=None, spec=action_spec))
     greedy = EGreedyModule(
         action_spec,
-        eps_init=cfg["eps_start"],
-        eps_end=cfg["eps_end"],
-        annealing_num_steps=max(1, cfg["annealing_frames"]),
+        eps_init=cfg.eps_start,
+        eps_end=cfg.eps_end,
+        annealing_num_steps=max(1, cfg.annealing_frames),
     ).to(run.device)
     return actor, greedy, TensorDictSequential(actor, greedy)
 
 
-def make_loss(run: common.Run, actor: TensorDictSequential, action_spec: Any) -> tuple:
+def make_loss(run: Run, actor: TensorDictSequential, action_spec: Any) -> tuple:
     """Returns (DQNLoss, target updater)."""
-    cfg = run.cfg["loss"]
+    cfg = run.cfg.loss
     loss = DQNLoss(
         actor,
-        loss_function=cfg["loss_function"],
+        loss_function=cfg.loss_function,
         delay_value=True,
-        double_dqn=cfg["double"],
+        double_dqn=cfg.double,
         action_space=action_spec,
     )
-    loss.make_value_estimator(gamma=cfg["gamma"])
-    if cfg["target_update"] == "soft":
-        target = SoftUpdate(loss, tau=cfg["tau"])
+    loss.make_value_estimator(gamma=cfg.gamma)
+    if cfg.target_update == "soft":
+        target = SoftUpdate(loss, tau=cfg.tau)
     else:
-        target = HardUpdate(loss, value_network_update_interval=cfg["hard_update_interval"])
+        target = HardUpdate(loss, value_network_update_interval=cfg.hard_update_interval)
     return loss, target
 
 
@@ -206,193 +240,126 @@ def large_margin_loss(
     return augmented.max(dim=-1).values - (action_values * expert).sum(dim=-1)
 
 
-def collect_demonstrations(
-    run: common.Run, episodes: int, keys: list[str], action_spec: Any
-) -> TensorDict:
-    """Returns baseline-controller transitions in the training env's layout (demo = True).
+class Learner:
+    """The DQN family's network, loss and update for the off-policy loop (mjland.train.loop)."""
 
-    common.record_baseline's episodes, actions one-hot like the env's, with n-step targets.
-    """
-    num_actions = action_spec.shape[-1]
-    gamma, n = run.cfg["loss"]["gamma"], run.cfg["loss"]["n_steps"]
-
-    def one_hot(actions: list[Any]) -> torch.Tensor:
-        indices = torch.tensor([int(a) for a in actions])
-        return torch.nn.functional.one_hot(indices, num_actions).to(action_spec.dtype)
-
-    recorded = common.record_baseline(run, episodes, keys, one_hot)
-    return torch.cat([add_nstep(data, keys, gamma, n) for data in recorded])
-
-
-# -- Training. -------------------------------------------------------------------------------
-
-
-def transitions(
-    batch: TensorDictBase, keys: list[str], run: common.Run, nstep: bool, action_spec: Any
-) -> TensorDictBase:
-    """Returns the replay buffer's view of a collected batch: flat, no outcome keys.
-
-    Actions are stored in the env spec's dtype, as demonstrations are (the greedy module's
-    one-hot comes out int64 whatever the spec).
-    """
-    data = batch.select(*common.transition_keys(run.task)).clone()
-    data["action"] = data["action"].to(action_spec.dtype)
-    if nstep:
-        data = add_nstep(data, keys, run.cfg["loss"]["gamma"], run.cfg["loss"]["n_steps"])
-    data["demo"] = torch.zeros(*data.shape, 1, dtype=torch.bool)
-    return data.reshape(-1)
-
-
-def losses(
-    run: common.Run,
-    loss: DQNLoss,
-    network: torch.nn.Module,
-    sample: TensorDictBase,
-    keys: list[str],
-) -> tuple[torch.Tensor, dict[str, float], torch.Tensor]:
-    """Returns (total loss, its parts, |TD error| per transition) of a sample.
-
-    Plain: TorchRL's DQNLoss on 1-step or n-step transitions. DQfD: 1-step + lambda n-step
-    + lambda J_E (demonstrations only) + lambda L2.
-    """
-    cfg, dqfd = run.cfg["loss"], run.cfg["dqfd"]
-    if not dqfd["enabled"]:
-        target = nstep_view(sample, keys) if cfg["n_steps"] > 1 else sample
-        total = loss(target)["loss"]
-        return total, {"train/loss": float(total.detach())}, target["td_error"].sqrt()
-    one_step = loss(sample)["loss"]
-    n_step = loss(nstep_view(sample, keys))["loss"]
-    action_values = network(*(sample[key] for key in keys))
-    demo = sample["demo"].reshape(-1).to(action_values.dtype)
-    margin = large_margin_loss(action_values, sample["action"], dqfd["margin"])
-    j_e = (margin * demo).sum() / demo.sum().clamp(min=1.0)
-    l2 = sum(p.pow(2).sum() for p in network.parameters())
-    total = (
-        one_step
-        + dqfd["lambda_nstep"] * n_step
-        + dqfd["lambda_margin"] * j_e
-        + dqfd["lambda_l2"] * l2
-    )
-    parts = {
-        "train/loss": float(total.detach()),
-        "train/loss_1step": float(one_step.detach()),
-        "train/loss_nstep": float(n_step.detach()),
-        "train/loss_margin": float(j_e.detach()),
-        "train/l2": float(l2.detach()),
-    }
-    return total, parts, sample["td_error"].sqrt()
-
-
-def main(run: common.Run) -> dict[str, Any]:
-    """Trains a run of the DQN family; returns its summary (frames, rates, last evaluation)."""
-    cfg = run.cfg
-    if cfg["dqfd"]["enabled"] and cfg["loss"]["n_steps"] < 2:
-        raise common.RecipeError("dqfd needs loss.n_steps >= 2 for its n-step loss (paper: 10)")
-    common.quiet_torchrl()
-    common.seed_everything(cfg["seed"])
-    device = run.device
-
-    # Specs from one env of the recipe; the policy reads only the task's observation keys.
-    probe = common.make_env(cfg["env"], cfg["seed"])
-    action_spec = probe.action_spec_unbatched
-    probe.close(raise_if_closed=False)
-    spec = network_spec(run, action_spec.shape[-1])
-    keys = [entry[0] for entry in spec["inputs"]]
-    network = policies.build_network(spec).to(device)
-    actor, greedy, policy = make_policy(run, network, keys, action_spec)
-    loss, target = make_loss(run, actor, action_spec)
-    loss = loss.to(device)
-    optimizer = common.make_optimizer(
-        loss.parameters(), cfg["optim"]["lr"], cfg["optim"]["weight_decay"]
-    )
-    buffer = common.make_replay_buffer(run)
-    nstep = cfg["loss"]["n_steps"] > 1 or cfg["dqfd"]["enabled"]
-    modules = {"loss": loss, "exploration": greedy}
-    optimizers = {"q": optimizer}
-    frames = run.frames
-    extra = common.restore_training(run, modules, optimizers, buffer) if run.resumed else {}
-    logger = common.RunLogger(run, cfg["collector"]["total_frames"])
-    action = {"kind": "discrete"}
-    policy_section = common.policy_metadata(run, spec, action)
-    bonus = cfg["dqfd"]["priority_bonus"] if cfg["dqfd"]["enabled"] else 0.0
-
-    def update(sample: TensorDictBase) -> dict[str, float]:
-        sample = sample.to(device)
-        total, parts, td_error = losses(run, loss, network, sample, keys)
-        optimizer.zero_grad()
-        total.backward()
-        parts["train/grad_norm"] = common.clip_gradients(
-            loss.parameters(), cfg["optim"]["grad_clip"]
+    def __init__(self, run: Run) -> None:
+        cfg, device = run.cfg, run.device
+        if cfg.dqfd.enabled and cfg.loss.n_steps < 2:
+            raise RecipeError("dqfd needs loss.n_steps >= 2 for its n-step loss (paper: 10)")
+        self.run = run
+        # Specs from one env of the recipe; the policy reads only the task's observation keys.
+        probe = envs.make_env(cfg.env, cfg.seed)
+        action_spec = self.action_spec = probe.action_spec_unbatched
+        probe.close(raise_if_closed=False)
+        self.network_spec = network_spec(run, action_spec.shape[-1])
+        self.keys = [entry[0] for entry in self.network_spec["inputs"]]
+        self.network = policies.build_network(self.network_spec).to(device)
+        actor, self.greedy, self.policy = make_policy(run, self.network, self.keys, action_spec)
+        loss, self.target = make_loss(run, actor, action_spec)
+        self.loss = loss.to(device)
+        self.optimizer = torch.optim.Adam(
+            self.loss.parameters(), lr=cfg.optim.lr, weight_decay=cfg.optim.weight_decay
         )
-        optimizer.step()
-        target.step()
-        common.update_priorities(buffer, sample, td_error, bonus)
-        logger.updates += 1
+        self.optimizers = {"q": self.optimizer}
+        self.modules = {"loss": self.loss, "exploration": self.greedy}
+        self.action = {"kind": "discrete"}
+        self.nstep = cfg.loss.n_steps > 1 or cfg.dqfd.enabled
+        self.bonus = cfg.dqfd.priority_bonus if cfg.dqfd.enabled else 0.0
+        self.stored = envs.transition_keys(run.task)
+
+    def demonstrations(self) -> TensorDictBase | None:
+        """Returns baseline-controller transitions in the training env's layout (demo = True),
+        actions one-hot like the env's, with n-step targets; None unless DQfD."""
+        dqfd = self.run.cfg.dqfd
+        if not dqfd.enabled:
+            return None
+        num_actions = self.action_spec.shape[-1]
+        gamma, n = self.run.cfg.loss.gamma, self.run.cfg.loss.n_steps
+
+        def one_hot(actions: list[Any]) -> torch.Tensor:
+            indices = torch.tensor([int(a) for a in actions])
+            return torch.nn.functional.one_hot(indices, num_actions).to(self.action_spec.dtype)
+
+        recorded = envs.record_baseline(self.run, dqfd.demo_episodes, self.keys, one_hot)
+        return torch.cat([add_nstep(data, self.keys, gamma, n) for data in recorded])
+
+    def pretrain(self, buffer: Any) -> dict[str, float]:
+        """DQfD's pre-training: updates on the demonstrations alone, before any collection."""
+        parts: dict[str, float] = {}
+        for _ in range(self.run.cfg.dqfd.pretrain_updates):
+            parts = self.update(buffer.sample(), buffer)
         return parts
 
-    # DQfD: demonstrations first (kept for good), then pre-training on them alone.
-    if cfg["dqfd"]["enabled"] and buffer.writer.protected == 0:
-        demos = collect_demonstrations(run, cfg["dqfd"]["demo_episodes"], keys, action_spec)
-        buffer.extend(demos)
-        buffer.writer.protected = len(demos)
-        if not extra.get("pretrained"):
-            for _ in range(cfg["dqfd"]["pretrain_updates"]):
-                parts = update(buffer.sample())
-            if cfg["dqfd"]["pretrain_updates"]:
-                logger.log({f"pretrain/{k.split('/')[-1]}": v for k, v in parts.items()}, 0)
-        extra["pretrained"] = True
+    def transitions(self, batch: TensorDictBase) -> TensorDictBase:
+        """Returns the replay buffer's view of a collected batch: flat, no outcome keys.
 
-    def greedy_policy() -> policies.NetworkPolicy:
-        return policies.NetworkPolicy(
-            copy.deepcopy(network).cpu().eval(),
-            keys,
-            action,
-            "network",
-            common.training_timestep(run),
-        )
+        Actions are stored in the env spec's dtype, as demonstrations are (the greedy module's
+        one-hot comes out int64 whatever the spec).
+        """
+        data = batch.select(*self.stored).clone()
+        data["action"] = data["action"].to(self.action_spec.dtype)
+        if self.nstep:
+            loss = self.run.cfg.loss
+            data = add_nstep(data, self.keys, loss.gamma, loss.n_steps)
+        data["demo"] = torch.zeros(*data.shape, 1, dtype=torch.bool)
+        return data.reshape(-1)
 
-    def checkpoint(at: int) -> None:
-        common.save_training(run, at, modules, optimizers, (network, policy_section), buffer, extra)
+    def explored(self, frames: int) -> dict[str, float]:
+        """Anneals epsilon; returns it."""
+        self.greedy.step(frames)
+        return {"train/epsilon": float(self.greedy.eps)}
 
-    total_frames = cfg["collector"]["total_frames"]
-    collector, sync = common.make_collector(
-        run, policy, seed=cfg["seed"] + frames, total_frames=max(0, total_frames - frames)
-    )
-    warmup = max(cfg["collector"]["init_random_frames"], cfg["replay_buffer"]["batch_size"])
-    report: dict[str, Any] | None = None
-    evaluated_at = -1
-    parts: dict[str, float] = {}
-    logger.start()
-    try:
-        for batch in common.batches(collector, cfg["collector"]["timeout_s"]):
-            previous, frames = frames, frames + batch.numel()
-            logger.log(logger.episodes(batch), frames)
-            buffer.extend(transitions(batch, keys, run, nstep, action_spec))
-            greedy.step(batch.numel())
-            if frames >= warmup and len(buffer) >= cfg["replay_buffer"]["batch_size"]:
-                for _ in range(cfg["optim"]["updates_per_batch"]):
-                    parts = update(buffer.sample())
-                sync()
-            logger.log({**parts, "train/epsilon": float(greedy.eps)}, frames)
-            if common.due(frames, previous, cfg["eval"]["interval"]):
-                report = common.evaluate_and_log(
-                    run, logger, greedy_policy(), frames, network, policy_section
-                )
-                evaluated_at = frames
-            if common.due(frames, previous, cfg["logger"]["checkpoint_interval"]):
-                checkpoint(frames)
-            logger.progress(frames, frames - previous, {"loss": parts.get("train/loss", np.nan)})
-    except KeyboardInterrupt:
-        checkpoint(frames)  # Ctrl-C keeps what was trained: --resume continues from here
-        raise
-    finally:
-        common.shutdown(collector)
-    rates = logger.rates(frames)  # collection + updates, before the final evaluation
-    if evaluated_at != frames:
-        report = common.evaluate_and_log(
-            run, logger, greedy_policy(), frames, network, policy_section
-        )
-    logger.log(rates, frames)
-    checkpoint(frames)
-    logger.close()
-    return {"frames": frames, **rates, "eval": report, "updates": logger.updates}
+    def losses(self, sample: TensorDictBase) -> tuple[torch.Tensor, dict[str, float], torch.Tensor]:
+        """Returns (total loss, its parts, |TD error| per transition) of a sample.
+
+        Plain: TorchRL's DQNLoss on 1-step or n-step transitions. DQfD: 1-step + lambda n-step
+        + lambda J_E (demonstrations only) + lambda L2.
+        """
+        cfg, dqfd, keys = self.run.cfg.loss, self.run.cfg.dqfd, self.keys
+        if not dqfd.enabled:
+            target = nstep_view(sample, keys) if cfg.n_steps > 1 else sample
+            total = self.loss(target)["loss"]
+            return total, {"train/loss": float(total.detach())}, target["td_error"].sqrt()
+        one_step = self.loss(sample)["loss"]
+        n_step = self.loss(nstep_view(sample, keys))["loss"]
+        action_values = self.network(*(sample[key] for key in keys))
+        demo = sample["demo"].reshape(-1).to(action_values.dtype)
+        margin = large_margin_loss(action_values, sample["action"], dqfd.margin)
+        j_e = (margin * demo).sum() / demo.sum().clamp(min=1.0)
+        l2 = sum(p.pow(2).sum() for p in self.network.parameters())
+        total = one_step + dqfd.lambda_nstep * n_step + dqfd.lambda_margin * j_e
+        total = total + dqfd.lambda_l2 * l2
+        parts = {
+            "train/loss": float(total.detach()),
+            "train/loss_1step": float(one_step.detach()),
+            "train/loss_nstep": float(n_step.detach()),
+            "train/loss_margin": float(j_e.detach()),
+            "train/l2": float(l2.detach()),
+        }
+        return total, parts, sample["td_error"].sqrt()
+
+    def update(self, sample: TensorDictBase, buffer: Any) -> dict[str, float]:
+        """One gradient step on a sample; priorities follow its TD errors."""
+        sample = sample.to(self.run.device)
+        total, parts, td_error = self.losses(sample)
+        self.optimizer.zero_grad()
+        total.backward()
+        parameters = list(self.loss.parameters())
+        clip = self.run.cfg.optim.grad_clip
+        if clip > 0:
+            parts["train/grad_norm"] = float(torch.nn.utils.clip_grad_norm_(parameters, clip))
+        else:
+            norms = [p.grad.norm() for p in parameters if p.grad is not None]
+            parts["train/grad_norm"] = float(torch.stack(norms).norm()) if norms else 0.0
+        self.optimizer.step()
+        self.target.step()
+        replay.update_priorities(buffer, sample, td_error, self.bonus)
+        return parts
+
+
+def main(run: Run) -> dict[str, Any]:
+    """Trains a run of the DQN family; returns its summary (frames, rates, last evaluation)."""
+    loop.quiet_torchrl()
+    torch.manual_seed(run.cfg.seed)  # exploration, replay sampling, initial weights
+    return loop.train_off_policy(run, Learner(run))

@@ -15,7 +15,7 @@
         <geom group="3" contype="2" conaffinity="1" condim="3" friction="1.0 0.005 0.0001"
           solref="0.01 1" mass="0"/>
       </default>
-      <!-- Engine gimbal: +-15 deg (DESIGN.md 3.2). The armature stands for the actuator's own
+      <!-- Engine gimbal: +-15 deg (docs/domains.md). The armature stands for the actuator's own
            inertia and sets the servo loop: kp / (armature + nozzle) = (19 rad/s)^2, kv for a
            damping ratio of about 0.8 (README). -->
       <default class="gimbal">
@@ -63,7 +63,7 @@
     <!-- Body frame origin = centre of mass; +z along the body towards the nose. -->
     <body name="rocket" pos="0 0 1" childclass="rocket">
       <freejoint name="root"/>
-      <!-- 1.45 kg airframe + 0.05 kg nozzle = 1.5 kg (DESIGN.md 3.2). Transverse inertia of a
+      <!-- 1.45 kg airframe + 0.05 kg nozzle = 1.5 kg (docs/domains.md). Transverse inertia of a
            uniform 0.96 m rod, axial inertia of a 0.05 m radius tube with legs (README). -->
       <inertial pos="0 0 0" mass="1.45" diaginertia="0.12 0.12 0.004"/>
 

@@ -23,7 +23,7 @@
 
   <keyframe>
     <!-- Rocket upright, gear 15 m above the pad deck (CoM at 15 + 0.64 + 0.2 m), 3 m to the
-         side, falling at 2 m/s; the pad moving at +0.6 m/s (DESIGN.md 3.2). -->
+         side, falling at 2 m/s; the pad moving at +0.6 m/s (docs/domains.md). -->
     <key name="home" qpos="3 0 15.84 1 0 0 0  0 0  0" qvel="0 0 -2 0 0 0  0 0  0.6"
       ctrl="0  0 0  0 0 0  0 0 0  0.6"/>
   </keyframe>

@@ -1,83 +1,34 @@
 # intercept/depth with Dueling Double DQN and prioritized replay: the counter-drone paper's
-# Model-1 (84x84 depth with the detection box and dart-board rings, a CNN torso fused with
+# Model-3 (84x84 depth with the detection box and dart-board rings, a CNN torso fused with
 # the scalars; dueling 'avg', PER memory alpha 0.6 beta 0.4, 75k steps, epsilon 1 -> 0.1
 # over 15k, warm-up 180, soft tau 0.001, gamma 0.99, lr 2.5e-4). The paper's memory is
 # 100k; 50k here, as a depth transition holds two 84x84 float32 images (56 kB).
 algorithm: dqn
-seed: 1073741824            # >= 2**30: never an evaluation seed
-device: auto                # cuda when present
-
 env:
   task: intercept/depth
-  num_envs: 16              # worlds in one mujoco.batch
-  task_kwargs: {}
-  environment_kwargs: {}
-  reward_scale: 1.0         # rewards learned from x this (logs keep the task's)
-
 collector:
-  backend: local            # local | ray
-  num_workers: 1            # ray: actors, each with its own env
-  ray_address: null         # ray: null starts Ray here; "auto" or HOST:6379 joins a cluster
   frames_per_batch: 20
   total_frames: 75000
   init_random_frames: 180   # paper: warm-up 180
-  timeout_s: 300.0
-
 replay_buffer:
   size: 50000
   batch_size: 32
   prioritized: true
-  alpha: 0.6
-  beta: 0.4
-  priority_eps: 1.0e-6
   checkpoint: false         # gigabytes: resume refills it instead
-
 network:
   hidden: [512]             # after the CNN, fused with the scalars
-  activation: relu
-  input_scales: {}          # factor per observation key (order-one inputs)
   dueling: true
-  cnn_channels: [32, 64, 64]  # only for image observations
-  cnn_kernels: [8, 4, 3]
-  cnn_strides: [4, 2, 1]
-
 exploration:
-  eps_start: 1.0
   eps_end: 0.1
   annealing_frames: 15000
-
 loss:
   gamma: 0.99
   double: true
-  n_steps: 1
-  loss_function: smooth_l1
-  target_update: soft       # soft | hard
   tau: 0.001
-  hard_update_interval: 1000
-
 optim:
-  lr: 2.5e-4
-  weight_decay: 0.0
   grad_clip: 10.0
   updates_per_batch: 20     # one update per frame
-
-dqfd:
-  enabled: false
-  demo_episodes: 50
-  pretrain_updates: 1000
-  margin: 0.8
-  lambda_nstep: 1.0
-  lambda_margin: 1.0
-  lambda_l2: 1.0e-5
-  priority_bonus: 1.0
-
 logger:
-  dir: null                 # default runs/<recipe>-<timestamp>
-  tensorboard: true         # when tensorboard is installed
   checkpoint_interval: 5000
-
 eval:
   interval: 15000
-  episodes: 20
-  seed: 0
-  task_kwargs: {}

@@ -1,7 +1,8 @@
 """Batched simulation: one TorchRL env stepping N worlds of a task with mujoco.batch.
 
 The worlds run the task's own `Worlds` logic (the object its dm_control task runs with
-N = 1), over arrays bound to one `mujoco.batch.Batch`: observations, rewards, touchdown and
+N = 1) through the same physics-step loop (mjland.tasks.base.physics_steps), over arrays
+bound to one `mujoco.batch.Batch`: observations, rewards, touchdown and
 outcome come from the same code as `mjland.load`. World i's episodes draw from
 `RandomState(seed + i)` across resets, so world i of a batch seeded S replays the dm_control
 env seeded S + i.
@@ -24,7 +25,9 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, OneHot, Unbounded
 from torchrl.envs import EnvBase
 
-from mjland.tasks import common
+from mjland import tasks
+from mjland.render import Renderer
+from mjland.tasks import base
 
 _TORCH_DTYPES = {
     np.dtype(np.float64): torch.float64,
@@ -36,7 +39,8 @@ _TORCH_DTYPES = {
 _ACTUATION = int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
 
 
-def _observation_spec(spec: Any, num_envs: int, device: Any) -> Any:
+def _torch_spec(spec: Any, num_envs: int, device: Any) -> Any:
+    """Returns a dm_env array spec as TorchRL's, with a leading axis of num_envs."""
     dtype = _TORCH_DTYPES[np.dtype(spec.dtype)]
     shape = (num_envs, *spec.shape)
     if isinstance(spec, dm_specs.BoundedArray):
@@ -51,8 +55,8 @@ def _observation_spec(spec: Any, num_envs: int, device: Any) -> Any:
 class WorldBatch:
     """N worlds of a task in one mujoco.batch, stepped through the task's Worlds logic (numpy).
 
-    The engine behind BatchedEnv (TorchRL) and mjland.gym_env.MjlandVectorEnv (Gymnasium).
-    World i draws its episodes from `RandomState(seed + i)` across resets.
+    The engine behind BatchedEnv (TorchRL) and mjland.envs.gymnasium_env.MjlandVectorEnv
+    (Gymnasium). World i draws its episodes from `RandomState(seed + i)` across resets.
     """
 
     def __init__(
@@ -65,16 +69,12 @@ class WorldBatch:
         environment_kwargs: Mapping[str, Any] | None = None,
         threads: int = 0,
     ) -> None:
-        from mjland import tasks
-
         if num_worlds < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_worlds}")
         kwargs = {**(task_kwargs or {}), "random": seed}
         # A dm_control env of the task supplies the compiled model, the specs and the limits.
         reference = tasks.load(domain, task, kwargs, environment_kwargs)
         self.task = reference.task
-        if not hasattr(self.task, "make_worlds"):
-            raise ValueError(f"{domain}/{task} has no batched implementation; use dm_control")
         self.num_worlds = num_worlds
         self.control_timestep = float(reference.control_timestep())
         self.observation_spec = reference.observation_spec()
@@ -89,8 +89,8 @@ class WorldBatch:
         time, ncon = self.batch.bind("time"), self.batch.bind("ncon")
         self._model_fields: dict[str, np.ndarray] = {}
         self._world: tuple[mujoco.MjModel, mujoco.MjData] | None = None
-        self._renderers: dict[tuple[int, int], Any] = {}
-        self.sim = common.SimArrays(
+        self._renderers: dict[tuple[int, int], Renderer] = {}
+        self.sim = base.SimArrays(
             self.batch.bind("qpos"),
             self.batch.bind("qvel"),
             self.batch.bind("act"),
@@ -98,14 +98,14 @@ class WorldBatch:
             self.batch.bind("sensordata"),
             lambda: time,
             self.batch.expand("opt.wind"),
-            mocap_pos=self.batch.bind("mocap_pos"),
-            mocap_quat=self.batch.bind("mocap_quat"),
-            ncon=lambda: ncon,
-            model_field=self._model_field,
-            world=self.world,
-            renderer=self.renderer,
+            self.batch.bind("mocap_pos"),
+            self.batch.bind("mocap_quat"),
+            lambda: ncon,
+            self._model_field,
+            self.world,
+            self.renderer,
         )
-        self.worlds = self.task.make_worlds(model, num_worlds)
+        self.worlds = self.task.domain.worlds(self.task.config, model, num_worlds)
         self.outcome_names = (*self.worlds.metric_names, *self.worlds.context_names)
         self.steps = np.zeros(num_worlds, dtype=np.int64)
         # The last observation, and which worlds changed since (a step: all; a reset: its ids).
@@ -135,14 +135,12 @@ class WorldBatch:
             batch.get_data(index, self._world[1])
         return self._world
 
-    def renderer(self, height: int, width: int) -> Any:
+    def renderer(self, height: int, width: int) -> Renderer:
         """Returns the batch's renderer of that image size over the model `world` returns."""
-        from mjland import render
-
         key = (int(height), int(width))
         if key not in self._renderers:
             model = self._world[0] if self._world is not None else self.world(0)[0]
-            self._renderers[key] = render.Renderer(model, *key)
+            self._renderers[key] = Renderer(model, *key)
         return self._renderers[key]
 
     def close(self) -> None:
@@ -159,10 +157,10 @@ class WorldBatch:
         """Starts new episodes in worlds `ids`, as dm_control's reset does for one."""
         batch = self.batch
         batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
-        draws = [self.task.draw_episode(self._randoms[i]) for i in ids]
+        draws = [self.worlds.draw_episode(self._randoms[i]) for i in ids]
         for i in ids:
             self.worlds.randoms[i] = self._randoms[i]
-        self.worlds.begin(self.sim, ids, draws)
+        self.worlds.reset_worlds(self.sim, ids, draws)
         # dm_control computes the first observation with actuation disabled: do the same.
         self._disable_flags[ids] = self._disable_flags[ids].astype(int) | _ACTUATION
         batch.forward(ids)
@@ -173,20 +171,14 @@ class WorldBatch:
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advances every world one control step; returns (reward, terminated, truncated) (N,)."""
         batch, sim, worlds = self.batch, self.sim, self.worlds
-        worlds.apply_action(sim, actions)
-        for _ in range(self.substeps):
-            stepping = worlds.stepping()
-            ids = None
-            if stepping is not None and not stepping.all():
-                if not stepping.any():
-                    break  # every world is frozen: its episode ended inside this step
-                ids = np.flatnonzero(stepping)
-            worlds.drive(sim)
-            worlds.blow(sim)
-            before, time_before = sim.sensordata.copy(), sim.time().copy()
+
+        def advance(ids: np.ndarray | None) -> None:
+            worlds.before_velocity_stage(sim)  # the batch's step computes the forces from here
             batch.step(ids, nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
-            worlds.watch(sim, before, time_before)
-        worlds.judge(sim)
+
+        worlds.before_control_step(sim, actions)
+        base.physics_steps(worlds, sim, advance, self.substeps)
+        worlds.after_control_step(sim)
         self.steps += 1
         self._stale[:] = True
         terminated = ~worlds.running()
@@ -215,8 +207,8 @@ class WorldBatch:
     def outcome(self, truncated: np.ndarray) -> dict[str, np.ndarray]:
         """Returns success, reason (indices into REASONS, "timeout" where truncated), metrics."""
         reason = self.worlds.reason.copy()
-        reason[truncated] = common.REASON_INDEX["timeout"]
-        success = np.isin(reason, [common.REASON_INDEX[r] for r in common.SUCCESS_REASONS])
+        reason[truncated] = base.REASON_INDEX["timeout"]
+        success = np.isin(reason, [base.REASON_INDEX[r] for r in base.SUCCESS_REASONS])
         values = {name: self.worlds.values[name].copy() for name in self.outcome_names}
         return {"success": success, "reason": reason, **values}
 
@@ -225,7 +217,7 @@ class BatchedEnv(EnvBase):
     """A TorchRL env with batch size [num_envs] over one mujoco.batch.Batch of a task.
 
     Finished worlds are reset through TorchRL's `_reset` masks (the terminal observation stays
-    under "next"); `success`, `reason` (index into mjland.tasks.common.REASONS) and the task's
+    under "next"); `success`, `reason` (index into mjland.tasks.base.REASONS) and the task's
     metrics ride along as tensor keys, as in mjland.make_torchrl. `threads` is the batch's
     thread count (0: all CPUs). Image tasks render every world with renderers (GL contexts)
     the env owns: `close()` frees them.
@@ -254,11 +246,11 @@ class BatchedEnv(EnvBase):
     def _make_specs(self) -> None:
         n, device, core = self.batch_size[0], self.device, self.core
         observation = {
-            name: _observation_spec(spec, n, device) for name, spec in core.observation_spec.items()
+            name: _torch_spec(spec, n, device) for name, spec in core.observation_spec.items()
         }
         observation["success"] = Categorical(2, shape=(n, 1), dtype=torch.bool, device=device)
         observation["reason"] = Bounded(
-            0, len(common.REASONS) - 1, shape=(n, 1), dtype=torch.int64, device=device
+            0, len(base.REASONS) - 1, shape=(n, 1), dtype=torch.int64, device=device
         )
         for name in core.outcome_names:
             observation[name] = Unbounded(shape=(n, 1), dtype=torch.float64, device=device)
@@ -269,16 +261,7 @@ class BatchedEnv(EnvBase):
                 action.num_values, shape=(n, action.num_values), device=device
             )
         else:
-            low = torch.as_tensor(np.broadcast_to(action.minimum, action.shape).copy())
-            high = torch.as_tensor(np.broadcast_to(action.maximum, action.shape).copy())
-            shape = (n, *action.shape)
-            self.action_spec = Bounded(
-                low.expand(shape),
-                high.expand(shape),
-                shape=shape,
-                dtype=torch.float64,
-                device=device,
-            )
+            self.action_spec = _torch_spec(action, n, device)
         self.reward_spec = Unbounded(shape=(n, 1), dtype=torch.float64, device=device)
         flag = Categorical(2, shape=(n, 1), dtype=torch.bool, device=device)
         self.done_spec = Composite(
@@ -296,7 +279,7 @@ class BatchedEnv(EnvBase):
         return self.core.batch
 
     @property
-    def worlds(self) -> common.Worlds:
+    def worlds(self) -> base.Worlds:
         """Returns the task logic of the N worlds."""
         return self.core.worlds
 

@@ -1,6 +1,6 @@
 """Wind: a mean drawn per episode plus Dryden-spectrum gusts, as sums of cosines over time.
 
-Gusts are synthesized like the sea (mjland.waves): each axis is a WaveProfile whose components
+Gusts are synthesized like the sea (mjland.sim.waves): each axis is a WaveProfile whose components
 follow the Dryden turbulence spectrum, with phases drawn at episode start. The wind at any time
 is then a pure function of time, so N worlds evaluate it together and no random numbers are
 drawn while an episode runs.
@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from mjland.waves import WaveProfile
+from mjland.sim.waves import WaveProfile
 
 LENGTH_SCALE = 50.0  # (m) MIL-F-8785C low-altitude L_u at about 15 m height, rounded
 GUST_INTENSITY = 0.1  # (-) horizontal sigma per m/s of mean wind (MIL-F-8785C: sigma_u = 0.1 W20)

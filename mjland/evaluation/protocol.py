@@ -1,23 +1,27 @@
-"""The evaluation protocol: seeded episodes, success with a Wilson interval, metrics, reports.
+"""The evaluation protocol: seeded episodes, success with a Wilson interval, metrics.
 
 Episode i of an evaluation with seed S draws everything from `random = S + i`, so any episode
-can be rebuilt alone with `mjland.load(..., task_kwargs={"random": S + i})`.
+can be rebuilt alone with `mjland.load(..., task_kwargs={"random": S + i})`. Policies act with
+one torch thread: how a network's sums are split over threads changes their last bits, so a
+report (a card) would otherwise depend on the number of cores of the machine that made it.
 """
 
 from __future__ import annotations
 
 import collections
+import contextlib
 import importlib.metadata
-import json
 import math
-import os
 import sys
 import time
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
+from tqdm import tqdm
+
+from mjland import policies, tasks
 
 _Z95 = 1.959963984540054  # (-) two-sided 95 % normal quantile
 _VERSIONED = ("mjland", "mujoco", "dm_control", "gymnasium", "torch", "torchrl", "tensordict")
@@ -72,15 +76,14 @@ def versions() -> dict[str, str]:
 
 def run_episode(env: Any, policy: Any, seed: int, record: bool = False) -> dict[str, Any]:
     """Runs one episode from `random = seed`; returns its outcome, return and trajectory."""
-    env.task._random = np.random.RandomState(seed)  # noqa: SLF001 - dm_control's seeding point
+    env.task._random = np.random.RandomState(seed)  # dm_control's seeding point
     time_step = env.reset()
     policy.reset(env, seed)
     episode_return, steps = 0.0, 0
-    trace_key = getattr(env.task, "trajectory_key", None)
-    trace_index = getattr(env.task, "trajectory_index", 0)
+    trace_key, trace_index = env.task.trajectory_key, env.task.trajectory_index
     trajectory: list[float] = []
     while not time_step.last():
-        if record and trace_key is not None:
+        if record:
             trajectory.append(float(np.ravel(time_step.observation[trace_key])[trace_index]))
         time_step = env.step(policy(time_step.observation))
         episode_return += float(time_step.reward)
@@ -105,12 +108,10 @@ def evaluate(
 ) -> dict[str, Any]:
     """Evaluates a policy (a spec for mjland.policies.resolve, or a policy object) on a task.
 
-    Returns the report of DESIGN.md section 6: success rate with its 95 % Wilson interval,
+    Returns the report (docs/evaluation.md): success rate with its 95 % Wilson interval,
     outcome counts, the task's metrics (mean / median / p95), every episode, the versions and
-    the task hash. Episode i uses `random = seed + i`.
+    the task's fingerprint. Episode i uses `random = seed + i`.
     """
-    from mjland import policies, tasks
-
     domain, name = tasks.split_name(task)
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
@@ -122,25 +123,10 @@ def evaluate(
     metric_names = env.task.metric_names
     control_timestep = env.control_timestep()
     started = time.perf_counter()
-    per_episode, trajectories = [], []
-    bar = _progress_bar(episodes, task, progress)
     try:
-        for i in range(episodes):
-            episode = run_episode(env, resolved, seed + i, record=i < _TRAJECTORY_EPISODES)
-            outcome = episode["outcome"]
-            row = {"seed": seed + i, "success": bool(outcome["success"])}
-            row.update({k: v for k, v in outcome.items() if k != "success"})
-            row["return"] = episode["return"]
-            row["steps"] = episode["steps"]
-            per_episode.append(row)
-            if episode["trajectory"]:
-                trajectories.append(episode["trajectory"])
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(success=f"{np.mean([r['success'] for r in per_episode]):.0%}")
+        with one_torch_thread():
+            per_episode, trajectories = _episodes(env, resolved, episodes, seed, task, progress)
     finally:
-        if bar is not None:
-            bar.close()
         env.physics.free()
     successes = sum(row["success"] for row in per_episode)
     metrics = {
@@ -159,99 +145,54 @@ def evaluate(
         "metrics": metrics,
         "per_episode": per_episode,
         "trajectories": {
-            "key": getattr(env.task, "trajectory_key", None),
+            "key": env.task.trajectory_key,
             "dt": control_timestep,
             "episodes": trajectories,
         },
         "versions": versions(),
-        "task_hash": tasks.task_hash(domain, name),
+        "fingerprint": tasks.fingerprint(domain, name),
         "wall_s": time.perf_counter() - started,
     }
+
+
+def _episodes(
+    env: Any, policy: Any, episodes: int, seed: int, task: str, progress: bool
+) -> tuple[list[dict[str, Any]], list[list[float]]]:
+    """Returns each episode's row and the trajectories of the first ones."""
+    per_episode, trajectories = [], []
+    bar = _progress_bar(episodes, task, progress)
+    try:
+        for i in range(episodes):
+            episode = run_episode(env, policy, seed + i, record=i < _TRAJECTORY_EPISODES)
+            outcome = episode["outcome"]
+            row = {"seed": seed + i, "success": bool(outcome["success"])}
+            row.update({k: v for k, v in outcome.items() if k != "success"})
+            row["return"] = episode["return"]
+            row["steps"] = episode["steps"]
+            per_episode.append(row)
+            if episode["trajectory"]:
+                trajectories.append(episode["trajectory"])
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(success=f"{np.mean([r['success'] for r in per_episode]):.0%}")
+    finally:
+        if bar is not None:
+            bar.close()
+    return per_episode, trajectories
+
+
+@contextlib.contextmanager
+def one_torch_thread() -> Any:
+    """Runs the block with one torch intra-op thread, then restores the previous count."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
 
 
 def _progress_bar(total: int, task: str, enabled: bool) -> Any:
     if not enabled:
         return None
-    from tqdm import tqdm
-
     return tqdm(total=total, desc=task, unit="ep", file=sys.stderr, leave=False)
-
-
-def _format(value: Any) -> str:
-    if value is None:
-        return "-"
-    return f"{value:.3g}" if isinstance(value, float) else str(value)
-
-
-def format_table(report: Mapping[str, Any]) -> str:
-    """Returns a readable Markdown summary of a report."""
-    low, high = report["success_ci95"]
-    outcomes = ", ".join(f"{k} {v}" for k, v in sorted(report["outcomes"].items()))
-    lines = [
-        f"{report['task']}  policy={report['policy']}  episodes={report['episodes']}  "
-        f"seed={report['seed']}  task_kwargs={json.dumps(report['task_kwargs'])}",
-        "",
-        f"success rate {report['success_rate']:.1%}  (95 % CI {low:.1%} - {high:.1%})",
-        f"outcomes     {outcomes}",
-        "",
-        "| metric | mean | median | p95 | n | unit |",
-        "|---|---|---|---|---|---|",
-    ]
-    for name, stats in report["metrics"].items():
-        cells = [_format(stats[k]) for k in ("mean", "median", "p95", "count")]
-        lines.append(f"| {name} | {' | '.join(cells)} | {stats['unit']} |")
-    lines += ["", f"task hash {report['task_hash']}  wall {report['wall_s']:.1f} s"]
-    return "\n".join(lines)
-
-
-def write_report(report: Mapping[str, Any], path: str | os.PathLike) -> list[Path]:
-    """Writes report.json, report.md and report.png (metric histograms, trajectories) beside it.
-
-    Returns the paths written.
-    """
-    from mjland.policies import atomic_write_text
-
-    path = Path(path)
-    if path.suffix != ".json":
-        path = path / "report.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(path, json.dumps(report, indent=2) + "\n")
-    markdown = path.with_suffix(".md")
-    atomic_write_text(markdown, format_table(report) + "\n")
-    plot = path.with_suffix(".png")
-    plot_report(report, plot)
-    return [path, markdown, plot]
-
-
-def plot_report(report: Mapping[str, Any], path: Path) -> None:
-    """Draws the trajectories of the first episodes and a histogram per metric into one PNG."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
-
-    names = [n for n, s in report["metrics"].items() if s["count"] > 0]
-    panels = len(names) + 1
-    columns = min(panels, 3)
-    rows = math.ceil(panels / columns)
-    figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.2 * rows), squeeze=False)
-    axes = axes.ravel()
-    traces = report["trajectories"]
-    for trace in traces["episodes"]:
-        axes[0].plot(np.arange(len(trace)) * traces["dt"], trace, linewidth=1)
-    axes[0].set(title=f"{traces['key'] or 'trajectory'} (first episodes)", xlabel="time (s)")
-    for axis, name in zip(axes[1:], names, strict=False):
-        values = [row[name] for row in report["per_episode"] if row.get(name) is not None]
-        axis.hist(values, bins=20, color="#3b6ea8")
-        unit = report["metrics"][name]["unit"]
-        axis.set(title=name, xlabel=unit or "value", ylabel="episodes")
-    for axis in axes[panels:]:
-        axis.axis("off")
-    low, high = report["success_ci95"]
-    figure.suptitle(
-        f"{report['task']} / {report['policy']}: success {report['success_rate']:.0%} "
-        f"[{low:.0%}, {high:.0%}] over {report['episodes']} episodes"
-    )
-    figure.tight_layout()
-    figure.savefig(path, dpi=90)
-    plt.close(figure)

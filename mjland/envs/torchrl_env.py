@@ -12,7 +12,9 @@ from torchrl.envs import SerialEnv
 from torchrl.envs.gym_like import default_info_dict_reader
 from torchrl.envs.libs.dm_control import DMControlWrapper
 
-from mjland.tasks import common
+from mjland import tasks
+from mjland.envs.batch import BatchedEnv
+from mjland.tasks import base
 
 
 def outcome_arrays(outcome: Mapping[str, Any], names: tuple[str, ...]) -> dict[str, np.ndarray]:
@@ -22,7 +24,7 @@ def outcome_arrays(outcome: Mapping[str, Any], names: tuple[str, ...]) -> dict[s
     """
     arrays = {
         "success": np.array([bool(outcome["success"])]),
-        "reason": np.array([common.REASON_INDEX[outcome["reason"]]], dtype=np.int64),
+        "reason": np.array([base.REASON_INDEX[outcome["reason"]]], dtype=np.int64),
     }
     for name in names:
         value = outcome.get(name)
@@ -34,7 +36,7 @@ class MjlandTorchEnv(DMControlWrapper):
     """DMControlWrapper over an mjland dm_control env; every step carries the outcome keys.
 
     Keys beside the observation: `success` (bool), `reason` (int64, an index into
-    mjland.tasks.common.REASONS; 0 "running" until the episode ends), and each of the task's
+    mjland.tasks.base.REASONS; 0 "running" until the episode ends), and each of the task's
     metrics and context values (float64, NaN where they do not apply). Time limits come out as
     `truncated`, true terminals as `terminated`.
     """
@@ -46,7 +48,7 @@ class MjlandTorchEnv(DMControlWrapper):
         self.control_timestep = float(env.control_timestep())
         spec = {
             "success": Categorical(2, shape=(1,), dtype=torch.bool),
-            "reason": Bounded(0, len(common.REASONS) - 1, shape=(1,), dtype=torch.int64),
+            "reason": Bounded(0, len(base.REASONS) - 1, shape=(1,), dtype=torch.int64),
             **{name: Unbounded(shape=(1,), dtype=torch.float64) for name in self._outcome_names},
         }
         self.set_info_dict_reader(default_info_dict_reader(list(spec), spec=spec))
@@ -74,23 +76,16 @@ def make_torchrl(
     """Returns a TorchRL env of a task.
 
     num_envs = 1: the dm_control env behind DMControlWrapper (MjlandTorchEnv). num_envs > 1:
-    by default the batched env (mjland.batch.BatchedEnv, N worlds in one mujoco.batch);
+    by default the batched env (mjland.envs.batch.BatchedEnv, N worlds in one mujoco.batch);
     backend="dm_control" gives a SerialEnv of dm_control envs instead, the reference path.
     World i is seeded with `seed + i` either way, and both give the same episodes.
     """
-    from mjland import tasks
-
     tasks.check(domain, task)
     if num_envs < 1:
         raise ValueError(f"num_envs must be >= 1, got {num_envs}")
     if backend not in (None, "batch", "dm_control"):
         raise ValueError(f"unknown backend {backend!r}; known: batch, dm_control")
-    batched = hasattr(tasks.load(domain, task).task, "make_worlds")
-    if backend == "batch" and not batched:
-        raise ValueError(f"{domain}/{task} has no batched implementation yet; use dm_control")
-    if backend == "batch" or (backend is None and num_envs > 1 and batched):
-        from mjland.batch import BatchedEnv
-
+    if backend == "batch" or (backend is None and num_envs > 1):
         return BatchedEnv(
             domain, task, num_envs, seed, task_kwargs, environment_kwargs, device=device
         )

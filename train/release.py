@@ -1,24 +1,29 @@
-"""Ships trained runs as a task's pretrained policy: checkpoint, JSON card and training logs.
+"""Releases trained runs as a task's pretrained policy, and checks shipped cards still hold.
 
-    python -m mjland.train.ship TASK RUN_DIR [RUN_DIR ...] [--episodes 100] [--seed 7]
+    python -m mjland.train.release TASK RUN_DIR [RUN_DIR ...] [--episodes 100] [--seed 7]
+    python -m mjland.train.release --check [TASK ...] [--update]
 
-Every run (one per training seed of the same recipe) is evaluated on the card's episodes
-(`random = seed + i`, the task's default kwargs and control step, as `mjland eval TASK
---policy pretrained` runs them), and the task's baseline on the same episodes. Each run offers
-its best_policy.safetensors (its best training-time evaluation, on the recipe's eval seeds)
-or else its final policy; the run shipped is the one whose offered policy evaluated best
-there, so the card's numbers are never picked on the episodes they report. Written:
+Release: every run (one per training seed of the same recipe) is evaluated on the card's
+episodes (`random = seed + i`, the task's default kwargs and control step, as `mjland eval
+TASK --policy pretrained` runs them), and the task's baseline on the same episodes. Each run
+offers its best_policy.safetensors (its best training-time evaluation, on the recipe's eval
+seeds) or else its final policy; the run shipped is the one whose offered policy evaluated
+best there, so the card's numbers are never picked on the episodes they report. Written:
 
-    train/pretrained/<domain>_<task>.safetensors   the shipped run's policy.safetensors
+    train/pretrained/<domain>_<task>.safetensors   the shipped run's policy
     train/pretrained/<domain>_<task>.json          the card
     train/results/<domain>_<task>/<run>.csv        each run's logged scalars, one row per frame
     train/results/<domain>_<task>/learning_curve.png
 
-The card records the recipe, frames, training seeds, wall-clock and machine, versions, task
-hash, the evaluation of the shipped policy and of the baseline (success rate with its 95 %
-Wilson interval, outcomes, the domain's metrics), every seed's success rate with their mean
-and spread, the target (issue 8) and whether it was met, and each episode's success so a test
-can replay a few episodes and compare.
+The card records the recipe and the overrides its run used, frames, training seeds,
+wall-clock and machine, versions, the task fingerprint, the evaluation of the shipped policy
+and of the baseline (success rate with its 95 % Wilson interval, outcomes, the domain's
+metrics), every seed's success rate with their mean and spread, the task's target (its
+Variant declaration) and whether it was met, and each episode's success.
+
+Check: re-evaluates each shipped policy and its baseline with the card's command and compares
+every number with the card's; `--update` then writes today's fingerprint into the card (the
+one field a change of code, not of behaviour, may move).
 """
 
 from __future__ import annotations
@@ -34,22 +39,17 @@ from typing import Any
 
 import numpy as np
 
-from mjland.train import common
+from mjland import evaluation, policies, tasks
+from mjland.sim.files import write_text
+from mjland.train import checkpoints
+from mjland.train.config import field_docs, to_mapping
+from mjland.train.logs import plot_curves, read_history
+from mjland.train.run import RECIPES, load_recipe
 
 HERE = Path(__file__).resolve().parent
 PRETRAINED = HERE / "pretrained"
 RESULTS = HERE / "results"
-
-# Targets of `mjland eval TASK --policy pretrained --episodes 100 --seed 7` (issue 8). A
-# "faster_than_baseline" metric must have a lower mean than the baseline's on the same episodes.
-TARGETS: dict[str, dict[str, Any]] = {
-    "ship_landing/vertical": {"success_rate": 0.97, "faster_than_baseline": "time_to_land_s"},
-    "ship_landing/full": {"success_rate": 0.85, "no_worse_than_baseline": True},
-    "rocket/discrete": {"success_rate": 0.90},
-    "rocket/gimbal": {"success_rate": 0.90},
-    "intercept/state": {"success_rate": 0.95},
-    "intercept/depth": {"success_rate": 0.85},
-}
+_IGNORED_IN_OVERRIDES = ("logger.dir",)  # where the run was written, not how it trained
 
 
 def _summary(report: Mapping[str, Any]) -> dict[str, Any]:
@@ -86,8 +86,6 @@ def _wall_s(run_dir: Path) -> float:
     """Returns a whole run's training wall-clock: its final policy's record, else the folder's
     file times (recipe.yaml written at the start, policy.safetensors at the end; runs that were
     not resumed)."""
-    from mjland import policies
-
     _, metadata = policies.load_checkpoint(run_dir / "policy.safetensors")
     if "wall_s" in metadata:
         return float(metadata["wall_s"])
@@ -95,16 +93,9 @@ def _wall_s(run_dir: Path) -> float:
     return (run_dir / "policy.safetensors").stat().st_mtime - start
 
 
-def scalars_table(run_dir: Path) -> str:
+def scalars_table(history: Mapping[str, list[tuple[int, float]]]) -> str:
     """Returns a run's logged scalars as one CSV: a `frames` column, then one per scalar."""
-    root = run_dir / "logs" / "scalars"
-    columns: dict[str, dict[int, float]] = {}
-    for path in sorted(root.rglob("*.csv")):
-        name = str(path.relative_to(root).with_suffix(""))
-        for line in path.read_text().splitlines():
-            if line:
-                step, value = line.split(",")
-                columns.setdefault(name, {})[int(float(step))] = float(value)
+    columns = {name: dict(points) for name, points in history.items()}
     frames = sorted({step for values in columns.values() for step in values})
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
@@ -118,48 +109,20 @@ def _fmt(value: float | None) -> str:
     return "" if value is None else f"{value:.6g}"
 
 
-def plot_runs(tables: Mapping[str, str], path: Path, title: str) -> None:
-    """Draws every run's evaluation success rate and training return against frames."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
-    from matplotlib import ticker
-
-    panels = [
-        ("eval/success_rate", "evaluation success rate (eval seeds)"),
-        ("train/success_rate", "training success rate"),
-        ("train/episode_return", "training episode return"),
-    ]
-    figure, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 3.4))
-    for label, text in tables.items():
-        rows = list(csv.DictReader(io.StringIO(text)))
-        for axis, (name, _) in zip(axes, panels, strict=True):
-            points = [(int(r["frames"]), float(r[name])) for r in rows if r.get(name)]
-            if not points:
-                continue
-            steps, values = map(np.asarray, zip(*points, strict=True))
-            if name.startswith("train/") and len(values) > 40:  # smooth the noisy batch means
-                width = len(values) // 40
-                values = np.convolve(values, np.ones(width) / width, mode="valid")
-                steps = steps[width - 1 :]
-            axis.plot(
-                steps, values, linewidth=1.2, label=label, marker="o" if len(points) < 30 else None
-            )
-    for axis, (_, name) in zip(axes, panels, strict=True):
-        axis.set(title=name, xlabel="frames")
-        axis.xaxis.set_major_formatter(ticker.EngFormatter())
-        axis.grid(alpha=0.3)
-    axes[0].set_ylim(-0.02, 1.02)
-    axes[1].set_ylim(-0.02, 1.02)
-    axes[0].legend(fontsize=7)
-    figure.suptitle(title)
-    common.save_figure(figure, path)
+_CARD_PANELS = (
+    ("eval/success_rate", "evaluation success rate (eval seeds)"),
+    ("train/success_rate", "training success rate"),
+    ("train/episode_return", "training episode return"),
+)
 
 
 def check_target(task: str, policy: Mapping[str, Any], baseline: Mapping[str, Any]) -> dict:
-    """Returns the task's target and whether the evaluated policy meets it."""
-    target = dict(TARGETS.get(task, {}))
+    """Returns the task's target (its Variant's) and whether the evaluated policy meets it.
+
+    A "faster_than_baseline" metric must have a lower mean than the baseline's on the same
+    episodes; "no_worse_than_baseline" asks for at least the baseline's success rate.
+    """
+    target = dict(tasks.variant(*tasks.split_name(task)).target or {})
     if not target:
         return {"target": None, "met": None}
     met = policy["success_rate"] >= target["success_rate"]
@@ -175,8 +138,6 @@ def check_target(task: str, policy: Mapping[str, Any], baseline: Mapping[str, An
 
 def _evaluate_run(task: str, run_dir: Path, episodes: int, seed: int) -> dict[str, Any]:
     """Evaluates the policy a run offers (best_policy, else its final policy) on the episodes."""
-    from mjland import evaluate, policies
-
     path = run_dir / "best_policy.safetensors"
     if not path.is_file():
         path = run_dir / "policy.safetensors"
@@ -191,7 +152,7 @@ def _evaluate_run(task: str, run_dir: Path, episodes: int, seed: int) -> dict[st
         "dir": run_dir,
         "path": path,
         "metadata": metadata,
-        "report": evaluate.evaluate(task, policy, episodes=episodes, seed=seed),
+        "report": evaluation.evaluate(task, policy, episodes=episodes, seed=seed),
         "training_eval": _training_eval(run_dir, metadata),
     }
 
@@ -220,36 +181,41 @@ def _seed_rows(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     }
 
 
-def ship(
-    task: str,
-    run_dirs: Sequence[Path],
-    episodes: int = 100,
-    seed: int = 7,
-    note: str = "",
-    compare: Sequence[Path] = (),
-) -> dict[str, Any]:
-    """Evaluates the runs and the baseline, writes the pretrained policy, card and logs.
+def recipe_overrides(recipe: str, config: Mapping[str, Any]) -> list[str]:
+    """Returns the `section.key=value` overrides that turn a recipe into a run's config.
 
-    `compare`: runs of other recipes for the same task (e.g. the plain-DQN headline recipe
-    beside a shipped DQfD one), evaluated on the same episodes and reported per recipe.
+    Fields the config lacks (a run older than the field) keep the recipe's value.
     """
-    from mjland import evaluate, policies, tasks
+    _, resolved = load_recipe(recipe)
+    current = to_mapping(resolved)
+    overrides = []
+    for name in field_docs(RECIPES[resolved.algorithm]):
+        section, _, key = name.rpartition(".")
+        ours = current[section][key] if section else current[key]
+        saved = config.get(section, {}) if section else config
+        if key in saved and saved[key] != ours and name not in _IGNORED_IN_OVERRIDES:
+            overrides.append(f"{name}={json.dumps(saved[key])}")
+    return overrides
 
-    domain, name = tasks.split_name(task)
-    runs = [_evaluate_run(task, Path(run_dir), episodes, seed) for run_dir in run_dirs]
-    recipes = {run["metadata"]["recipe_name"] for run in runs}
-    if len(recipes) != 1:
-        raise SystemExit(f"error: the runs trained different recipes: {sorted(recipes)}")
-    print("evaluating the baseline on the same episodes ...", file=sys.stderr)
-    baseline = evaluate.evaluate(task, policies.resolve(_baseline_name(task), task), episodes, seed)
+
+def _card(
+    task: str,
+    runs: Sequence[Mapping[str, Any]],
+    others: Sequence[Mapping[str, Any]],
+    baseline: Mapping[str, Any],
+    episodes: int,
+    seed: int,
+    note: str,
+) -> tuple[dict[str, Any], Mapping[str, Any]]:
+    """Returns (the card, the chosen run) of evaluated runs and the baseline's report."""
     chosen = max(runs, key=lambda run: run["training_eval"])  # first of equals
     shipped = chosen["metadata"]
-    others = [_evaluate_run(task, Path(run_dir), episodes, seed) for run_dir in compare]
     policy_summary = {**_summary(chosen["report"]), "policy": "pretrained"}
     baseline_summary = _summary(baseline)
     card = {
         "task": task,
         "recipe": shipped["recipe_name"],
+        "overrides": recipe_overrides(shipped["recipe_name"], shipped["recipe"]),
         "frames": int(shipped["frames"]),  # when the shipped policy was saved
         "trained_frames": int(shipped["recipe"]["collector"]["total_frames"]),
         "training_seeds": [int(run["metadata"]["seed"]) for run in runs],
@@ -259,10 +225,9 @@ def ship(
         "wall_clock_s": {
             str(run["metadata"]["seed"]): round(_wall_s(run["dir"]), 1) for run in runs
         },
-        "machine": shipped.get("machine") or common.machine(),
+        "machine": shipped.get("machine") or checkpoints.machine(),
         "versions": shipped["versions"],
-        "task_hash": shipped["task_hash"],
-        "task_hash_now": tasks.task_hash(domain, name),
+        "fingerprint": chosen["report"]["fingerprint"],
         "control_timestep": shipped["policy"].get("control_timestep"),
         "recipe_config": shipped["recipe"],
         "evaluation": {
@@ -278,40 +243,93 @@ def ship(
                 recipe: _seed_rows([r for r in others if r["metadata"]["recipe_name"] == recipe])
                 for recipe in sorted({r["metadata"]["recipe_name"] for r in others})
             },
-            "per_episode_success": "".join(
-                "1" if row["success"] else "0" for row in chosen["report"]["per_episode"]
-            ),
+            "per_episode_success": _successes(chosen["report"]),
         },
         **check_target(task, policy_summary, baseline_summary),
         "note": note,
     }
+    return card, chosen
+
+
+def _successes(report: Mapping[str, Any]) -> str:
+    return "".join("1" if row["success"] else "0" for row in report["per_episode"])
+
+
+def release(
+    task: str,
+    run_dirs: Sequence[Path],
+    episodes: int = 100,
+    seed: int = 7,
+    note: str = "",
+    compare: Sequence[Path] = (),
+) -> dict[str, Any]:
+    """Evaluates the runs and the baseline, writes the pretrained policy, card and logs.
+
+    `compare`: runs of other recipes for the same task (e.g. the plain-DQN headline recipe
+    beside a shipped DQfD one), evaluated on the same episodes and reported per recipe.
+    """
+    runs = [_evaluate_run(task, Path(run_dir), episodes, seed) for run_dir in run_dirs]
+    recipes = {run["metadata"]["recipe_name"] for run in runs}
+    if len(recipes) != 1:
+        raise SystemExit(f"error: the runs trained different recipes: {sorted(recipes)}")
+    print("evaluating the baseline on the same episodes ...", file=sys.stderr)
+    baseline = evaluation.evaluate(task, _baseline(task), episodes, seed)
+    others = [_evaluate_run(task, Path(run_dir), episodes, seed) for run_dir in compare]
+    card, chosen = _card(task, runs, others, baseline, episodes, seed, note)
     stem = task.replace("/", "_")
-    PRETRAINED.mkdir(parents=True, exist_ok=True)
     tensors, metadata = policies.load_checkpoint(chosen["path"])
-    metadata["card"] = {k: card[k] for k in ("recipe", "frames", "shipped_seed", "task_hash")}
+    metadata["card"] = {k: card[k] for k in ("recipe", "frames", "shipped_seed", "fingerprint")}
     policies.save_checkpoint(PRETRAINED / f"{stem}.safetensors", tensors, metadata)
-    policies.atomic_write_text(PRETRAINED / f"{stem}.json", json.dumps(card, indent=2) + "\n")
-    folder = RESULTS / stem
-    folder.mkdir(parents=True, exist_ok=True)
-    tables = {}
+    write_text(PRETRAINED / f"{stem}.json", json.dumps(card, indent=2) + "\n")
+    histories = {}
     for run in [*runs, *others]:
         label = f"{run['metadata']['recipe_name']}-seed{run['metadata']['seed']}"
-        tables[label] = scalars_table(run["dir"])
-        policies.atomic_write_text(folder / f"{label}.csv", tables[label])
-    plot_runs(tables, folder / "learning_curve.png", f"{task}: {card['recipe']}")
+        histories[label] = read_history(run["dir"] / "logs")
+        write_text(RESULTS / stem / f"{label}.csv", scalars_table(histories[label]))
+    title = f"{task}: {card['recipe']}"
+    plot_curves(histories, _CARD_PANELS, RESULTS / stem / "learning_curve.png", title)
     return card
 
 
-def _baseline_name(task: str) -> str:
-    return "pid" if task.startswith("ship_landing/") else "scripted"
+def _baseline(task: str) -> Any:
+    return tasks.baseline(*tasks.split_name(task))
+
+
+def check_card(path: Path, update: bool = False) -> list[str]:
+    """Re-evaluates a shipped card's policy and baseline; returns what differs from the card.
+
+    Compared: success rates, intervals, outcomes, every metric statistic and each episode's
+    success. With `update`, writes today's fingerprint (and the run's overrides) into the card.
+    """
+    card = json.loads(path.read_text())
+    task, evaluated = card["task"], card["evaluation"]
+    episodes, seed = evaluated["episodes"], evaluated["seed"]
+    print(f"checking {path.name}: {evaluated['command']} ...", file=sys.stderr)
+    policy = evaluation.evaluate(task, policies.resolve("pretrained", task), episodes, seed)
+    baseline = evaluation.evaluate(task, _baseline(task), episodes, seed)
+    differences = []
+    for key, report in (("policy", policy), ("baseline", baseline)):
+        now, then = _summary(report), evaluated[key]
+        for field in ("success_rate", "success_ci95", "outcomes", "metrics"):
+            if now[field] != then[field]:
+                differences.append(f"{key}.{field}: card {then[field]!r}, now {now[field]!r}")
+    if _successes(policy) != evaluated["per_episode_success"]:
+        differences.append("per_episode_success differs")
+    if update and not differences:
+        card.pop("task_hash", None)
+        card.pop("task_hash_now", None)
+        card["fingerprint"] = policy["fingerprint"]
+        card["overrides"] = recipe_overrides(card["recipe"], card["recipe_config"])
+        write_text(path, json.dumps(card, indent=2) + "\n")
+    return differences
 
 
 def describe(card: Mapping[str, Any]) -> str:
-    """Returns the lines `ship` prints: the policy's and baseline's figures and the target."""
-    evaluation = card["evaluation"]
+    """Returns the lines `release` prints: the policy's and baseline's figures and the target."""
+    evaluated = card["evaluation"]
     lines = [f"{card['task']}  recipe {card['recipe']}  frames {card['frames']}"]
     for key in ("policy", "baseline"):
-        entry = evaluation[key]
+        entry = evaluated[key]
         low, high = entry["success_ci95"]
         metrics = ", ".join(
             f"{name} {stats['mean']:.3g}"
@@ -321,7 +339,7 @@ def describe(card: Mapping[str, Any]) -> str:
         lines.append(
             f"  {key:8s} success {entry['success_rate']:.0%} (CI {low:.1%}-{high:.1%}); {metrics}"
         )
-    groups = {card["recipe"]: evaluation, **evaluation.get("other_recipes", {})}
+    groups = {card["recipe"]: evaluated, **evaluated.get("other_recipes", {})}
     for recipe, group in groups.items():
         seeds = ", ".join(f"{s['seed']}: {s['success_rate']:.0%}" for s in group["seeds"])
         lines.append(
@@ -333,19 +351,35 @@ def describe(card: Mapping[str, Any]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the release command line; returns the exit status."""
     parser = argparse.ArgumentParser(
-        prog="python -m mjland.train.ship", description=__doc__.split("\n")[0]
+        prog="python -m mjland.train.release", description=__doc__.split("\n")[0]
     )
-    parser.add_argument("task", help="domain/task")
-    parser.add_argument("runs", nargs="+", type=Path, help="run folders (one per training seed)")
+    parser.add_argument("task", nargs="?", help="domain/task (release); with --check, optional")
+    parser.add_argument("runs", nargs="*", type=Path, help="run folders (one per training seed)")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=7)
     parser.add_argument("--note", default="", help="what limits the result, for the card")
     parser.add_argument(
         "--compare", nargs="+", type=Path, default=[], help="runs of other recipes to report"
     )
+    parser.add_argument("--check", action="store_true", help="re-evaluate shipped cards")
+    parser.add_argument("--update", action="store_true", help="--check: refresh fingerprints")
     args = parser.parse_args(argv)
-    card = ship(args.task, args.runs, args.episodes, args.seed, args.note, args.compare)
+    if args.check:
+        names = [args.task.replace("/", "_")] if args.task else None
+        cards = [p for p in sorted(PRETRAINED.glob("*.json")) if not names or p.stem in names]
+        failed = False
+        for path in cards:
+            differences = check_card(path, update=args.update)
+            print(f"{path.stem}: {'reproduced' if not differences else 'DIFFERS'}")
+            for line in differences:
+                print(f"  {line}")
+            failed |= bool(differences)
+        return 1 if failed else 0
+    if not args.task or not args.runs:
+        parser.error("name a task and its run folders, or --check")
+    card = release(args.task, args.runs, args.episodes, args.seed, args.note, args.compare)
     print(describe(card))
     return 0
 

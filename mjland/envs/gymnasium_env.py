@@ -8,6 +8,11 @@ import gymnasium
 import numpy as np
 from dm_env import specs
 from gymnasium import spaces
+from gymnasium.vector.utils import batch_space
+
+from mjland import tasks
+from mjland.envs.batch import WorldBatch
+from mjland.render import Renderer
 
 _NAMESPACE = "mjland"
 
@@ -58,8 +63,6 @@ class MjlandEnv(gymnasium.Env):
         control_timestep: float | None = None,
         **task_kwargs: Any,
     ) -> None:
-        from mjland import tasks
-
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             modes = ", ".join(self.metadata["render_modes"])
             raise ValueError(f"unknown render_mode {render_mode!r}; known: {modes}")
@@ -92,7 +95,7 @@ class MjlandEnv(gymnasium.Env):
         super().reset(seed=seed)
         if seed is not None:
             # dm_control draws every episode from task.random: reseeding it reseeds the task.
-            self._env.task._random = np.random.RandomState(seed)  # noqa: SLF001
+            self._env.task._random = np.random.RandomState(seed)
         time_step = self._env.reset()
         return self._observation(time_step.observation), {}
 
@@ -111,10 +114,8 @@ class MjlandEnv(gymnasium.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
             return None
-        from mjland import render
-
         if self._renderer is None:
-            self._renderer = render.Renderer(self._env.physics, *self._size)
+            self._renderer = Renderer(self._env.physics, *self._size)
         if self.render_mode == "depth_array":
             return self._renderer.depth(self._env.physics, self._camera)
         return self._renderer.rgb(self._env.physics, self._camera)
@@ -133,7 +134,7 @@ class MjlandVectorEnv(gymnasium.vector.VectorEnv):
     (metadata["autoreset_mode"] is SAME_STEP): a finished world's returned observation is its
     new episode's first; info["final_obs"] holds every world's terminal observation (valid
     where info["_final_obs"]), info["outcome"] the outcome arrays (success, reason index into
-    mjland.tasks.common.REASONS, metrics) and info["is_success"] whether it landed / caught.
+    mjland.tasks.base.REASONS, metrics) and info["is_success"] whether it landed / caught.
     `reset(seed=S)` seeds world i with S + i. Observations are float64 like the single env's.
     """
 
@@ -148,10 +149,6 @@ class MjlandVectorEnv(gymnasium.vector.VectorEnv):
         threads: int = 0,
         **task_kwargs: Any,
     ) -> None:
-        from gymnasium.vector.utils import batch_space
-
-        from mjland.batch import WorldBatch
-
         environment_kwargs = {} if time_limit is None else {"time_limit": time_limit}
         self.core = WorldBatch(
             domain, task, num_envs, 0, task_kwargs, environment_kwargs, threads=threads
@@ -204,14 +201,12 @@ class MjlandVectorEnv(gymnasium.vector.VectorEnv):
 
 def register_all() -> None:
     """Registers a Gymnasium id for every task in mjland's registry (idempotent)."""
-    from mjland import tasks
-
     for domain, task in tasks.ALL_TASKS:
         name = gym_id(domain, task)
         if name not in gymnasium.registry:
             gymnasium.register(
                 id=name,
-                entry_point="mjland.gym_env:MjlandEnv",
-                vector_entry_point="mjland.gym_env:MjlandVectorEnv",
+                entry_point="mjland.envs.gymnasium_env:MjlandEnv",
+                vector_entry_point="mjland.envs.gymnasium_env:MjlandVectorEnv",
                 kwargs={"domain": domain, "task": task},
             )

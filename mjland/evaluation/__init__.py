@@ -1,0 +1,24 @@
+"""Judging policies: the evaluation protocol and its reports."""
+
+from mjland.evaluation.protocol import (
+    evaluate,
+    run_episode,
+    summarize,
+    unit_of,
+    versions,
+    wilson_interval,
+)
+from mjland.evaluation.report import format_table, plot_report, save_figure, write_report
+
+__all__ = [
+    "evaluate",
+    "format_table",
+    "plot_report",
+    "run_episode",
+    "save_figure",
+    "summarize",
+    "unit_of",
+    "versions",
+    "wilson_interval",
+    "write_report",
+]

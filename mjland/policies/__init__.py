@@ -1,0 +1,151 @@
+"""Policies by name: the task's baseline, random, a checkpoint, the shipped one, your code.
+
+A policy has `reset(env, seed)`, called at each episode start with the dm_control env, and
+`__call__(observation) -> action`. `resolve(spec, task)` turns what `--policy` accepts into one.
+Checkpoints (mjland.policies.checkpoints) are one safetensors file each, read without pickle;
+their networks are built by mjland.policies.networks.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import os
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from mjland import tasks
+from mjland.policies.checkpoints import (
+    PolicyError,
+    load_checkpoint,
+    pack_state,
+    save_checkpoint,
+    unpack_state,
+)
+from mjland.policies.networks import (
+    CheckpointPolicy,
+    Network,
+    NetworkPolicy,
+    build_mlp,
+    build_network,
+)
+
+BASELINE_NAMES = ("pid", "scripted")
+
+
+class Policy(Protocol):
+    """What mjland.evaluate and the CLI run."""
+
+    def reset(self, env: Any, seed: int | None) -> None: ...
+
+    def __call__(self, observation: Mapping[str, np.ndarray]) -> np.ndarray: ...
+
+
+def _pretrained_dir() -> Path:
+    # The shipped policies are package data of mjland.train (train/ in the source tree,
+    # mjland/train/ in a wheel); found without importing it, which sits above this layer.
+    spec = importlib.util.find_spec("mjland.train")
+    return Path(spec.origin).resolve().parent / "pretrained"
+
+
+class RandomPolicy:
+    """Uniform random actions from the task's action spec, seeded per episode."""
+
+    name = "random"
+
+    def __init__(self) -> None:
+        self._spec: Any = None
+        self._random = np.random.RandomState(0)
+
+    def reset(self, env: Any, seed: int | None) -> None:
+        self._spec = env.action_spec()
+        self._random = np.random.RandomState(seed)
+
+    def __call__(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        spec = self._spec
+        if hasattr(spec, "num_values"):
+            return np.array(self._random.randint(spec.num_values), dtype=spec.dtype)
+        return self._random.uniform(spec.minimum, spec.maximum, size=spec.shape)
+
+
+class FunctionPolicy:
+    """A user's function from an observation dict to an action (`module:callable`)."""
+
+    def __init__(self, function: Callable[[Mapping[str, np.ndarray]], Any], name: str) -> None:
+        self._function, self.name = function, name
+
+    def reset(self, env: Any, seed: int | None) -> None:
+        reset = getattr(self._function, "reset", None)
+        if callable(reset):
+            reset(env, seed)
+
+    def __call__(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        return np.asarray(self._function(observation))
+
+
+def _from_module(spec: str) -> Policy:
+    module_name, _, attribute = spec.partition(":")
+    try:
+        target = getattr(importlib.import_module(module_name), attribute)
+    except (ImportError, AttributeError) as error:
+        raise PolicyError(f"cannot import policy {spec!r}: {error}") from None
+    if isinstance(target, type):
+        target = target()
+    if not callable(target):
+        raise PolicyError(f"policy {spec!r} is not callable")
+    return FunctionPolicy(target, spec)
+
+
+def pretrained_path(task: str) -> Path:
+    """Returns where the shipped policy of a task lives (it may not exist yet)."""
+    return _pretrained_dir() / f"{task.replace('/', '_')}.safetensors"
+
+
+def resolve(spec: str, task: str) -> Policy:
+    """Returns the policy named by `spec` for `task` ("domain/task").
+
+    spec: "pid" / "scripted" (the task's baseline), "random", "pretrained" (the shipped
+    policy), a checkpoint path (*.safetensors), or "module:callable".
+    """
+    if spec in BASELINE_NAMES:
+        return tasks.baseline(*tasks.split_name(task))
+    if spec == "random":
+        return RandomPolicy()
+    if spec == "pretrained":
+        path = pretrained_path(task)
+        if not path.is_file():
+            names = (f"{domain}/{name}" for domain, name in tasks.ALL_TASKS)
+            available = ", ".join(n for n in names if pretrained_path(n).is_file()) or "none yet"
+            raise PolicyError(f"no pretrained policy shipped for {task}; available: {available}")
+        return CheckpointPolicy(path, task)
+    if spec.endswith(".safetensors") or os.sep in spec or Path(spec).exists():
+        return CheckpointPolicy(spec, task)
+    if ":" in spec:
+        return _from_module(spec)
+    raise PolicyError(
+        f"unknown policy {spec!r}; expected pid, scripted, random, pretrained, "
+        "a checkpoint path (*.safetensors) or module:callable"
+    )
+
+
+__all__ = [
+    "BASELINE_NAMES",
+    "CheckpointPolicy",
+    "FunctionPolicy",
+    "Network",
+    "NetworkPolicy",
+    "Policy",
+    "PolicyError",
+    "RandomPolicy",
+    "build_mlp",
+    "build_network",
+    "load_checkpoint",
+    "pack_state",
+    "pretrained_path",
+    "resolve",
+    "save_checkpoint",
+    "unpack_state",
+]

@@ -1,0 +1,232 @@
+"""Policy networks: one definition of each architecture, for training and for loading.
+
+A checkpoint's metadata["policy"]["network"] is a Network spec that rebuilds the module its
+weights belong to (MLP, dueling head, CNN torsos fused with scalars), so mjland.train and
+`--policy PATH` run the same network.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import torch
+
+from mjland.policies.checkpoints import PolicyError, load_checkpoint
+
+_ACTIVATIONS = ("relu", "tanh", "elu")
+
+
+def _activation(name: str) -> torch.nn.Module:
+    layers = {"relu": torch.nn.ReLU, "tanh": torch.nn.Tanh, "elu": torch.nn.ELU}
+    if name not in layers:
+        raise PolicyError(f"unknown activation {name!r}; known: {', '.join(_ACTIVATIONS)}")
+    return layers[name]()
+
+
+def build_mlp(
+    sizes: list[int], activation: str = "relu", activate_last: bool = False
+) -> torch.nn.Sequential:
+    """Returns a torch MLP with the given layer sizes (input, hidden..., output).
+
+    The activation follows every layer but the last (and the last too with activate_last).
+    """
+    _activation(activation)
+    layers: list[Any] = []
+    for i, (fan_in, fan_out) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
+        layers.append(torch.nn.Linear(fan_in, fan_out))
+        if activate_last or i < len(sizes) - 2:
+            layers.append(_activation(activation))
+    return torch.nn.Sequential(*layers)
+
+
+def _conv_torso(shape: list[int], cnn: Mapping[str, Any], activation: str) -> tuple[Any, int]:
+    """Returns a convolutional torso for an image (H, W) or (H, W, C) and its output width."""
+    channels = 1 if len(shape) == 2 else int(shape[2])
+    layers: list[Any] = []
+    for out, kernel, stride in zip(cnn["channels"], cnn["kernels"], cnn["strides"], strict=True):
+        layers += [torch.nn.Conv2d(channels, out, kernel, stride), _activation(activation)]
+        channels = out
+    layers.append(torch.nn.Flatten())
+    torso = torch.nn.Sequential(*layers)
+    with torch.no_grad():
+        width = torso(torch.zeros(1, 1 if len(shape) == 2 else shape[2], shape[0], shape[1]))
+    return torso, int(width.shape[-1])
+
+
+def _input_scale(scale: Any, shape: Sequence[int]) -> float | tuple[float, ...]:
+    """Returns an input's scale: one number, or one per element of a vector input."""
+    if isinstance(scale, int | float):
+        return float(scale)
+    values = tuple(float(v) for v in scale)
+    if len(shape) != 1 or len(values) != shape[0]:
+        raise PolicyError(f"an input of shape {list(shape)} cannot take {len(values)} scales")
+    return values
+
+
+class Network(torch.nn.Module):
+    """Inputs in spec order -> CNN torsos (images) + flattened scalars -> MLP -> head.
+
+    spec = {"inputs": [[key, shape, scale], ...], "cnn": {"channels", "kernels",
+    "strides"} or None, "hidden": [...], "activation": "relu", "head": "linear" |
+    "dueling", "outputs": int}. Inputs of two or more dimensions are images (H, W) or
+    (H, W, C), multiplied by `scale` (e.g. 1 / far clip) and fed to their own CNN; the
+    others are flattened, scaled (a number, or one per element of a vector input) and
+    concatenated beside the CNN features. The dueling
+    head is Q = V + A - mean(A) (the counter-drone paper's 'avg'). Any leading batch
+    dimensions are kept; float64 inputs are cast to float32.
+    """
+
+    def __init__(self, spec: Mapping[str, Any]) -> None:
+        super().__init__()
+        self.spec = dict(spec)
+        self.inputs = [
+            (str(k), [int(d) for d in shape], _input_scale(s, shape))
+            for k, shape, s in spec["inputs"]
+        ]
+        activation = spec.get("activation", "relu")
+        self.cnns = torch.nn.ModuleList()
+        width = 0
+        for _, shape, _ in self.inputs:
+            if len(shape) >= 2:
+                if not spec.get("cnn"):
+                    raise PolicyError("an image input needs a 'cnn' section in the network")
+                torso, features = _conv_torso(shape, spec["cnn"], activation)
+                self.cnns.append(torso)
+                width += features
+            else:
+                width += int(np.prod(shape))
+        hidden = [int(h) for h in spec.get("hidden", [])]
+        self.mlp = build_mlp([width, *hidden], activation, activate_last=True)
+        features = hidden[-1] if hidden else width
+        outputs = int(spec["outputs"])
+        self.dueling = spec.get("head", "linear") == "dueling"
+        if spec.get("head", "linear") not in ("linear", "dueling"):
+            raise PolicyError(f"unknown head {spec['head']!r}; known: linear, dueling")
+        if self.dueling:
+            self.value = torch.nn.Linear(features, 1)
+            self.advantage = torch.nn.Linear(features, outputs)
+        else:
+            self.head = torch.nn.Linear(features, outputs)
+
+    def forward(self, *tensors: Any) -> Any:
+        parts, cnns, lead = [], iter(self.cnns), None
+        for tensor, (_, shape, scale) in zip(tensors, self.inputs, strict=True):
+            lead = tensor.shape[: tensor.dim() - len(shape)]
+            x = tensor.reshape(-1, *shape).float()
+            x = x * (scale if isinstance(scale, float) else x.new_tensor(scale))
+            if len(shape) >= 2:
+                x = x.unsqueeze(1) if len(shape) == 2 else x.permute(0, 3, 1, 2)
+                parts.append(next(cnns)(x))
+            else:
+                parts.append(x.reshape(x.shape[0], -1))
+        features = self.mlp(torch.cat(parts, dim=-1))
+        if self.dueling:
+            advantage = self.advantage(features)
+            out = self.value(features) + advantage - advantage.mean(dim=-1, keepdim=True)
+        else:
+            out = self.head(features)
+        return out.reshape(*lead, out.shape[-1])
+
+
+def build_network(spec: Mapping[str, Any]) -> Network:
+    """Returns the torch module a network spec describes (see Network for the spec)."""
+    return Network(spec)
+
+
+class NetworkPolicy:
+    """The greedy policy of a network over observation dicts.
+
+    The network takes the observation's `keys` one tensor each, in its spec's order. action =
+    {"kind": "discrete"} (argmax) or {"kind": "continuous", "low", "high"} (the network's
+    output squashed by tanh into [low, high]).
+    """
+
+    def __init__(
+        self,
+        network: Network,
+        keys: list[str],
+        action: Mapping[str, Any],
+        name: str = "network",
+        control_timestep: float | None = None,
+    ) -> None:
+        self._network, self._keys, self._action, self.name = network, list(keys), action, name
+        self.control_timestep = control_timestep
+        self._hold, self._calls, self._last = 1, 0, None
+
+    def reset(self, env: Any, seed: int | None) -> None:
+        """Starts an episode; a policy trained at a longer control step holds each action.
+
+        A network trained with `control_timestep` k times the env's acts on every k-th step and
+        repeats its action in between: the same physics as the training env, which ran k times
+        the physics steps per action (k must be a whole number).
+        """
+        self._calls, self._last = 0, None
+        self._hold = 1
+        if self.control_timestep is None:
+            return
+        source = env if hasattr(env, "control_timestep") else env.unwrapped.dm_env  # Gymnasium
+        env_timestep = float(source.control_timestep())
+        ratio = self.control_timestep / env_timestep
+        if ratio < 1.0 - 1e-6 or abs(ratio - round(ratio)) > 1e-6:
+            raise PolicyError(
+                f"{self.name} acts every {self.control_timestep:g} s, which is not a whole "
+                f"multiple of this env's {env_timestep:g} s control step"
+            )
+        self._hold = round(ratio)
+
+    def values(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Returns the network's raw output for one observation."""
+        with torch.no_grad():
+            inputs = [torch.as_tensor(np.asarray(observation[k])) for k in self._keys]
+            output = self._network(*inputs)
+        return output.cpu().numpy().astype(np.float64)
+
+    def __call__(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        if self._last is not None and self._calls % self._hold:
+            self._calls += 1
+            return self._last
+        self._calls += 1
+        self._last = self.act(observation)
+        return self._last
+
+    def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Returns the greedy action for one observation (no holding)."""
+        values = self.values(observation)
+        if self._action["kind"] == "discrete":
+            return np.array(int(np.argmax(values)))
+        low, high = np.asarray(self._action["low"]), np.asarray(self._action["high"])
+        return low + (np.tanh(values) + 1.0) * (high - low) / 2.0
+
+
+class CheckpointPolicy(NetworkPolicy):
+    """The greedy policy stored in a checkpoint.
+
+    metadata["policy"] = {"observation_keys": [...], "network": <Network spec>, "action":
+    {"kind": "continuous", "low": [...], "high": [...]} or {"kind": "discrete"}}; tensors
+    "policy.<parameter>" hold the network's weights. An optional "control_timestep" (s) is the
+    step the network was trained at: on an env with a shorter control step it holds each
+    action (NetworkPolicy.reset).
+    """
+
+    def __init__(self, path: str | os.PathLike, task: str | None = None) -> None:
+        tensors, metadata = load_checkpoint(path)
+        self.metadata = metadata
+        if task is not None and metadata.get("task") not in (None, task):
+            raise PolicyError(f"checkpoint {path} is for task {metadata['task']!r}, not {task!r}")
+        try:
+            spec = metadata["policy"]
+            keys = list(spec["observation_keys"])
+            network = build_network(spec["network"])
+            weights = {
+                name.removeprefix("policy."): tensor
+                for name, tensor in tensors.items()
+                if name.startswith("policy.")
+            }
+            network.load_state_dict(weights)
+        except (KeyError, TypeError, ValueError, RuntimeError) as error:
+            raise PolicyError(f"corrupt checkpoint {path}: bad policy section ({error})") from None
+        network.eval()
+        super().__init__(network, keys, spec["action"], str(path), spec.get("control_timestep"))

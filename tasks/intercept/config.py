@@ -1,0 +1,97 @@
+"""intercept: the constants the task's modules share and the task keyword arguments (Config)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from mjland.tasks import base
+from mjland.tasks.intercept.detector import DetectorNoise
+
+# Episode timing (the paper: 1 s moveByVelocity commands, 200 steps).
+CONTROL_TIMESTEP = 1.0  # (Seconds) one action, 100 physics steps of 0.01 s
+MAX_STEPS = 200  # (-) actions per episode
+TIME_LIMIT = MAX_STEPS * CONTROL_TIMESTEP  # (Seconds)
+
+# Actions (the paper's action table; docs/domains.md).
+ACTION_NAMES = ("forward", "left", "right", "up", "down")
+FORWARD_SPEED = 2.0  # (m/s) action 0, along the heading
+CLIMB_SPEED = 1.0  # (m/s) actions 3 (up) and 4 (down)
+TURN_LEFT = np.radians(30.0)  # (rad) action 1, spread over its second
+TURN_RIGHT = np.radians(25.0)  # (rad) action 2
+
+CATCH_RADIUS = 1.0  # (m) pursuer centre to target centre
+
+# Arena (models/arena/README.md). The geofence is the box GEOFENCE_LOW-GEOFENCE_HIGH.
+GEOFENCE_LOW = np.array([-15.0, -15.0, 1.0])  # (m)
+GEOFENCE_HIGH = np.array([15.0, 15.0, 12.0])  # (m)
+GRID_REACH = 1.0  # (m) the paper draws the geofence grid within 1 m of a limit
+OBSTACLE_BODIES = tuple(f"box_{i}" for i in range(6)) + tuple(f"column_{i}" for i in range(4))
+TARGETS = ("hover", "waypoints", "evade")
+SPAWNS = ("nominal", "teleport")
+WAYPOINTS = 4  # (-) waypoints of a `waypoints` patrol (a closed loop)
+
+# Images (the paper's AirSim captures; 90 deg horizontal FOV, AirSim's default).
+FAR = 20.0  # (m) depth clip and the detection box fill
+DEPTH_SIZE = (84, 84)  # (pixels) height, width: `depth`, `random_heading`
+WIDE_SIZE = (144, 256)  # (pixels) `depth_wide` and RGB
+CAMERA = "fpv"  # the quadrotor's forward camera, 90 deg FOV (square images)
+WIDE_CAMERA = "fpv_wide"  # added beside it: 90 deg horizontal at 16:9 (58.7 deg vertical)
+ONBOARD_HIDDEN = (1, 2)  # geom groups onboard cameras leave out: geofence, own airframe
+
+# Range rays (`state`).
+RAYS = 8  # (-) horizontal rays, every 45 deg
+RAY_RANGE = 10.0  # (m) no return within it reads 10 m
+RAY_GROUPS = np.array([1, 0, 0, 0, 0, 0], np.uint8)  # rays see group 0: the arena and target
+IMAGES = ("depth", "wide", "none")
+
+
+@dataclasses.dataclass(frozen=True)
+class Config:
+    """An intercept task: its settings (a variant's) and keyword arguments, validated once."""
+
+    images: str = base.setting(
+        "depth", '"depth" (84x84 with the box), "wide" (256x144), "none" (scalars and rays)'
+    )
+    random_heading: bool = base.setting(False, "draw the pursuer's initial heading uniformly")
+    target: str = base.option("hover", '"hover" | "waypoints" | "evade" (flees within 6 m)')
+    spawn: str = base.option(
+        "nominal", '"nominal" (target ahead) | "teleport" (both anywhere: the paper\'s Model-7)'
+    )
+    obstacles: int = base.option(8, "how many of the arena's 10 obstacles stand (0-10)")
+    target_speed: float = base.option(1.0, "target speed in m/s (waypoints, evade)")
+    target_distance: float = base.option(8.0, "nominal spawn: the target this far ahead in m")
+    target_height: float = base.option(5.0, "nominal spawn: the target this far up in m")
+    miss_rate: float = base.option(0.0, "detector: chance a visible target is not detected")
+    box_jitter: float = base.option(0.0, "detector: box edge noise, a fraction of its size")
+    rgb: bool = base.option(False, "also observe the 256x144 colour image")
+
+    def __post_init__(self) -> None:
+        if self.images not in IMAGES:
+            raise ValueError(f"unknown images {self.images!r}; known: {', '.join(IMAGES)}")
+        if self.target not in TARGETS:
+            raise ValueError(f"unknown target {self.target!r}; known: {', '.join(TARGETS)}")
+        if self.spawn not in SPAWNS:
+            raise ValueError(f"unknown spawn {self.spawn!r}; known: {', '.join(SPAWNS)}")
+        count = len(OBSTACLE_BODIES)
+        if isinstance(self.obstacles, bool) or not isinstance(self.obstacles, int):
+            raise ValueError(f"obstacles must be an integer 0-{count}, got {self.obstacles!r}")
+        if not 0 <= self.obstacles <= count:
+            raise ValueError(
+                f"obstacles must be 0-{count} (the arena's pool), got {self.obstacles}"
+            )
+        base.check_number("target_speed", self.target_speed, 0.0, 3.0)
+        base.check_number("target_distance", self.target_distance, 2.0, 20.0)
+        base.check_number("target_height", self.target_height, -1.0, 9.0)
+        base.check_number("miss_rate", self.miss_rate, 0.0, 1.0)
+        base.check_number("box_jitter", self.box_jitter, 0.0, 1.0)
+        if self.target_speed == 0.0 and self.target != "hover":
+            raise ValueError(f"target={self.target!r} needs target_speed > 0")
+        if not isinstance(self.rgb, bool):
+            raise ValueError(f"rgb must be true or false, got {self.rgb!r}")
+
+    @property
+    def noise(self) -> DetectorNoise:
+        """Returns the detector's error model."""
+        return DetectorNoise(miss_rate=self.miss_rate, jitter=self.box_jitter)

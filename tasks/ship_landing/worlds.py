@@ -1,0 +1,418 @@
+"""ship_landing: the task logic over N worlds (arrays with a leading world axis) and its Worlds.
+
+Deck references, the body-rate loop, observations, rewards, touchdown classification are
+functions over (N, ...) arrays; `ShipLandingWorlds` keeps every episode's state (deck motion,
+wind, rate commands, touchdown, outcome) for N worlds and runs them: the dm_control task runs
+one world of it, the batched env N.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import mujoco
+import numpy as np
+from dm_env import specs
+
+from mjland.sim import rotations, waves, wind
+from mjland.sim.airframe import Airframe
+from mjland.tasks import base
+from mjland.tasks.ship_landing import config as ship_config
+from mjland.tasks.ship_landing.config import (
+    GEAR_DEPTH,
+    MEAN_DECK_HEIGHT,
+    WAVE_COMPONENTS,
+    Config,
+    EpisodeDraw,
+)
+
+_DECK_RADIUS = 3.0  # (m) helideck landing circle
+_ALTIMETER_TO_GEAR = 0.085  # (m) altimeter site to the bottom of the feet
+_ALTIMETER_CUTOFF = 40.0  # (m) altimeter range; no return reads -1
+_BOUNDS_HALF_WIDTH = 25.0  # (m) the 50 m box around the deck, horizontally
+_BOUNDS_TOP = 45.0  # (m) above the mean deck
+_BELOW_HEIGHT = 5.0  # (m) clearance from which `time_to_land_below_5m_s` counts (the paper's 5 m)
+
+# Inner body-rate loop of `full` (gains in 1/s: torque = inertia * gain * rate error).
+MAX_RATES = np.array([3.0, 3.0, 1.5])  # (rad/s) roll, pitch, yaw rate at a command of 1
+_RATE_GAINS = np.array([15.0, 15.0, 8.0])  # (1/s) roll, pitch, yaw
+
+# Touchdown limits (docs/domains.md).
+_LANDING_VZ = 1.0  # (m/s) |vertical velocity relative to the deck|
+_LANDING_VXY = 0.5  # (m/s) |horizontal velocity relative to the deck|
+_LANDING_TILT = 10.0  # (deg) between the vehicle's z axis and the deck normal
+
+# Rewards. Terminal values dominate the shaping so that no descent pays for a crash.
+_LANDED_BONUS = 100.0  # (-) reward at a landing
+_CRASH_PENALTY = 100.0  # (-) subtracted at a crash or leaving the box
+_CRASH_SPEED_PENALTY = 50.0  # (1/(m/s)) extra "strict" penalty per m/s above the landing limit
+_HEIGHT_WEIGHT = 0.01  # (1/m) shaping per metre of clearance, per step
+_SPEED_WEIGHT = 0.005  # (1/(m/s)) shaping per m/s of approach speed beyond the glide slope
+_GLIDE_SLOPE = 0.5  # (1/s) approach speed the shaping tolerates per metre of clearance
+_SCALE = 100.0  # (-) `scaled` divides the `distance` reward by this, so returns are O(1)
+
+# Sensors a rotor-count-agnostic reader needs, in the order the feet are listed in the model.
+_FEET = ("front_left", "front_right", "rear_right", "rear_left")
+_DECK_JOINTS = ("deck_heave", "deck_pitch", "deck_roll")
+_DECK_SERVOS = (
+    ("heave_position", "heave_velocity"),
+    ("pitch_position", "pitch_velocity"),
+    ("roll_position", "roll_velocity"),
+)
+
+
+def rotor_thrusts(
+    airframe: Airframe, collective: np.ndarray, rates: np.ndarray, gyro: np.ndarray
+) -> np.ndarray:
+    """Returns the four rotor thrusts (N, 4) in N of the body-rate loop.
+
+    collective (N,): mean rotor thrust in N; rates (N, 3): roll/pitch/yaw rate commands in
+    rad/s; gyro (N, 3): measured body rates. The torque demand, inertia x gain x rate error, is
+    mixed onto the X frame (Airframe.thrusts_from_torque) and each rotor clipped to its range.
+    """
+    torque = airframe.inertia * _RATE_GAINS * (rates - gyro)
+    return airframe.thrusts_from_torque(collective, torque)
+
+
+def deck_point_velocity(sensors: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Returns the velocity (N, 3) of the deck point under the vehicle (rotation included)."""
+    lever = sensors["position"] - sensors["deck_position"]
+    w = sensors["deck_angular_velocity"]
+    rotation = np.stack(
+        [
+            w[:, 1] * lever[:, 2] - w[:, 2] * lever[:, 1],
+            w[:, 2] * lever[:, 0] - w[:, 0] * lever[:, 2],
+            w[:, 0] * lever[:, 1] - w[:, 1] * lever[:, 0],
+        ],
+        axis=1,
+    )
+    return sensors["deck_velocity"] + rotation
+
+
+def relative_height(sensors: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Returns the gear clearance (N,) from the altimeter; no return reads as the cutoff."""
+    reading = sensors["altimeter"][:, 0]
+    reading = np.where(reading < 0, _ALTIMETER_CUTOFF, reading)
+    return reading - _ALTIMETER_TO_GEAR
+
+
+def observe_vertical(
+    sensors: Mapping[str, np.ndarray], thrust: np.ndarray, max_thrust: float
+) -> dict[str, np.ndarray]:
+    """Returns the `vertical` observation (table in the package docstring) for N worlds.
+
+    thrust (N, 4): each rotor's actual thrust in N; max_thrust: a rotor's full thrust.
+    """
+    relative_velocity = sensors["linear_velocity"][:, 2] - deck_point_velocity(sensors)[:, 2]
+    return {
+        "relative_height": relative_height(sensors)[:, None],
+        "relative_velocity": relative_velocity[:, None],
+        "acceleration": sensors["accelerometer"][:, 2:3],
+        "deck_heave": np.concatenate([sensors["deck_heave"], sensors["deck_heave_rate"]], axis=1),
+        "rotor_thrust": thrust.mean(axis=1, keepdims=True) / max_thrust,
+    }
+
+
+def observe_full(
+    sensors: Mapping[str, np.ndarray], thrust: np.ndarray, max_thrust: float
+) -> dict[str, np.ndarray]:
+    """Returns the `full` observation (table in the package docstring) for N worlds."""
+    return {
+        "relative_position": sensors["position"] - sensors["deck_position"],
+        "relative_velocity": sensors["linear_velocity"] - deck_point_velocity(sensors),
+        "relative_height": relative_height(sensors)[:, None],
+        "attitude": rotations.euler_angles(sensors["orientation"]),
+        "angular_velocity": sensors["gyro"],
+        "acceleration": sensors["accelerometer"],
+        "deck_attitude": np.concatenate([sensors["deck_roll"], sensors["deck_pitch"]], axis=1),
+        "deck_heave": np.concatenate([sensors["deck_heave"], sensors["deck_heave_rate"]], axis=1),
+        "rotor_thrust": thrust / max_thrust,
+    }
+
+
+def touched(sensors: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Returns whether the vehicle touches anything (N,) from its touch sensors."""
+    names = [f"touch_{foot}" for foot in _FEET] + ["touch_frame"]
+    return np.any(np.concatenate([sensors[name] for name in names], axis=1) > 0, axis=1)
+
+
+def touchdown_metrics(sensors: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Returns the touchdown classification of N worlds from the state just before contact.
+
+    Keys: success (bool), touchdown_vz_rel_mps, touchdown_vxy_rel_mps, tilt_deg,
+    landing_error_m, gear_on_deck (bool). Velocities are magnitudes relative to the deck point
+    under the vehicle; tilt is measured from the deck normal.
+    """
+    relative = sensors["linear_velocity"] - deck_point_velocity(sensors)
+    vz = np.abs(relative[:, 2])
+    vxy = np.linalg.norm(relative[:, :2], axis=1)
+    normal = rotations.z_axis(sensors["deck_orientation"])
+    body_z = rotations.z_axis(sensors["orientation"])
+    cos_tilt = np.clip(np.sum(normal * body_z, axis=1), -1.0, 1.0)
+    tilt = np.degrees(np.arccos(cos_tilt))
+    offset = sensors["position"] - sensors["deck_position"]
+    in_plane = offset - np.sum(offset * normal, axis=1, keepdims=True) * normal
+    error = np.linalg.norm(in_plane, axis=1)
+    feet = np.stack([sensors[f"foot_{foot}"] for foot in _FEET], axis=1)  # (N, 4, 3)
+    feet_offset = feet - sensors["deck_position"][:, None, :]
+    feet_in_plane = feet_offset - (
+        np.sum(feet_offset * normal[:, None, :], axis=2, keepdims=True) * normal[:, None, :]
+    )
+    on_deck = np.all(np.linalg.norm(feet_in_plane, axis=2) <= _DECK_RADIUS, axis=1)
+    success = (vz <= _LANDING_VZ) & (vxy <= _LANDING_VXY) & (tilt <= _LANDING_TILT) & on_deck
+    return {
+        "success": success,
+        "touchdown_vz_rel_mps": vz,
+        "touchdown_vxy_rel_mps": vxy,
+        "tilt_deg": tilt,
+        "landing_error_m": error,
+        "gear_on_deck": on_deck,
+    }
+
+
+def out_of_bounds(sensors: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Returns whether the vehicle left the 50 m box around the deck (N,)."""
+    position = sensors["position"]
+    horizontal = np.max(np.abs(position[:, :2]), axis=1) > _BOUNDS_HALF_WIDTH
+    return horizontal | (position[:, 2] > MEAN_DECK_HEIGHT + _BOUNDS_TOP)
+
+
+def ditched(sensors: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Returns whether the vehicle reached the sea surface (N,): a crash, not a landing."""
+    return sensors["position"][:, 2] - GEAR_DEPTH <= 0.0
+
+
+def reward(
+    kind: str,
+    sensors: Mapping[str, np.ndarray],
+    reason: np.ndarray,
+    touchdown_vz: np.ndarray,
+) -> np.ndarray:
+    """Returns the reward (N,) of the step that produced `sensors`.
+
+    `reason` holds indices into base.REASONS for the episode's state after this step (running,
+    landed, crashed, out_of_bounds); `touchdown_vz` the touchdown speed where it applies (NaN
+    elsewhere).
+      sparse:   +100 landed, -100 crashed or out of bounds, 0 otherwise.
+      distance: the paper's proposal, distance-based shaping and a strict terminal penalty:
+                -0.01 per metre of clearance, -0.005 per m/s of approach faster than a glide
+                slope of 0.5 m/s per metre, +100 landed, -100 - 50 per m/s above the 1 m/s
+                landing limit on a crash.
+      scaled:   `distance` divided by 100, so a whole episode's return is of order one.
+    """
+    landed = reason == base.REASON_INDEX["landed"]
+    failed = np.isin(reason, [base.REASON_INDEX["crashed"], base.REASON_INDEX["out_of_bounds"]])
+    terminal = np.where(landed, _LANDED_BONUS, 0.0) - np.where(failed, _CRASH_PENALTY, 0.0)
+    if kind == "sparse":
+        return terminal
+    clearance = np.maximum(relative_height(sensors), 0.0)
+    approach = deck_point_velocity(sensors)[:, 2] - sensors["linear_velocity"][:, 2]
+    excess_approach = np.maximum(approach - _GLIDE_SLOPE * clearance, 0.0)
+    overspeed = np.nan_to_num(np.maximum(touchdown_vz - _LANDING_VZ, 0.0))
+    shaped = (
+        terminal
+        - _HEIGHT_WEIGHT * clearance
+        - _SPEED_WEIGHT * excess_approach
+        - np.where(failed, _CRASH_SPEED_PENALTY * overspeed, 0.0)
+    )
+    return shaped / _SCALE if kind == "scaled" else shaped
+
+
+class Indices:
+    """Model addresses the hot path uses, resolved once per model (named indexing is slow)."""
+
+    def __init__(self, model: Any, free_flight: bool) -> None:
+        model = getattr(model, "ptr", model)
+        self.layout = base.SensorLayout(model)
+
+        def find(kind: Any, name: str) -> int:
+            return mujoco.mj_name2id(model, kind, name)
+
+        actuator, joint = mujoco.mjtObj.mjOBJ_ACTUATOR, mujoco.mjtObj.mjOBJ_JOINT
+        servos = [[find(actuator, name) for name in pair] for pair in _DECK_SERVOS]
+        self.position_servos, self.velocity_servos = np.array(servos).T
+        self.deck_qpos = model.jnt_qposadr[[find(joint, name) for name in _DECK_JOINTS]]
+        self.vehicle_qpos = model.jnt_qposadr[find(joint, "root" if free_flight else "vertical")]
+        self.gyro = self.layout.slices["gyro"]
+
+
+class ShipLandingWorlds(base.Worlds):
+    """N ship-landing worlds: their deck motion, wind, rate commands and touchdowns.
+
+    Every method works on all N worlds at once through base.SimArrays; the dm_control task
+    runs N = 1 and the batched env N, so both step through exactly this code.
+    """
+
+    metric_names = (
+        "time_to_land_s",
+        "time_to_land_below_5m_s",
+        "touchdown_vz_rel_mps",
+        "touchdown_vxy_rel_mps",
+        "landing_error_m",
+        "tilt_deg",
+    )
+    context_names = ("sea_state", "hs_m", "tp_s", "wind_mps")
+
+    def __init__(self, config: Config, model: Any, num_worlds: int) -> None:
+        super().__init__(config, model, num_worlds)
+        self.index = Indices(model, config.free_flight)
+        self.airframe = Airframe.from_model(model)
+        self.draws: list[EpisodeDraw | None] = [None] * num_worlds
+        # Deck references and gusts are evaluated by phasor rotation, one step at a time, and
+        # only for the deck axes the task moves.
+        self.deck_series = np.flatnonzero(config.deck_axes)
+        timestep = model.opt.timestep
+        self.deck_waves = waves.RunningWaves(
+            num_worlds, len(self.deck_series), WAVE_COMPONENTS, timestep
+        )
+        self.gust_waves = waves.RunningWaves(num_worlds, 3, wind.COMPONENTS, timestep)
+        self.deck_axes = np.zeros((num_worlds, 3))
+        self.mean_wind = np.zeros((num_worlds, 3))
+        self.rate_command = np.zeros((num_worlds, 4))  # collective N, body rates rad/s
+        self.touchdown = np.full((num_worlds, self.index.layout.size), np.nan)
+        self.touchdown_time = np.full(num_worlds, np.nan)
+        self.below_since = np.full(num_worlds, np.nan)
+        self.touchdown_vz = np.full(num_worlds, np.nan)  # of this step's classification
+        self.just_ended = np.zeros(num_worlds, dtype=bool)  # episodes this step ended
+
+    def draw_episode(self, random: Any) -> EpisodeDraw:
+        """Returns one world's episode: sea state, deck motion, start and wind."""
+        return ship_config.draw_episode(random, self.config)
+
+    def action_spec(self) -> specs.BoundedArray:
+        """Returns the collective (vertical) or collective and body rates (full), in [-1, 1]."""
+        if self.config.free_flight:
+            names = "collective\troll_rate\tpitch_rate\tyaw_rate"
+            return specs.BoundedArray((4,), np.float64, -1.0, 1.0, name=names)
+        return specs.BoundedArray((1,), np.float64, -1.0, 1.0, name="collective")
+
+    def reset_worlds(self, sim: base.SimArrays, ids: np.ndarray, draws: list[EpisodeDraw]) -> None:
+        """Starts episodes in worlds `ids`: deck level on its references, vehicle at rest."""
+        index, hover = self.index, self.airframe.hover_thrust
+        self.clear(ids)
+        for world, draw in zip(ids, draws, strict=True):
+            self.draws[world] = draw
+            active = self.deck_series
+            self.deck_waves.set(
+                world,
+                waves.WaveProfile(
+                    draw.deck.amplitudes[active],
+                    draw.deck.omegas[active],
+                    draw.deck.phases[active],
+                    draw.deck.ramp_s,
+                ),
+            )
+            self.gust_waves.set(world, draw.gusts)
+            sim.qpos[world, index.deck_qpos] = 0.0
+            height = MEAN_DECK_HEIGHT + draw.start_clearance + GEAR_DEPTH
+            start = index.vehicle_qpos
+            if self.config.free_flight:
+                half = draw.start_yaw / 2.0
+                pose = (*draw.start_offset, height, math.cos(half), 0.0, 0.0, math.sin(half))
+                sim.qpos[world, start : start + 7] = pose
+            else:
+                sim.qpos[world, start] = height
+            sim.act[world, self.airframe.rotor_act] = hover
+            sim.ctrl[world, self.airframe.rotors] = hover
+            self.rate_command[world] = (hover, 0.0, 0.0, 0.0)
+            self.deck_axes[world] = draw.deck_axes
+            self.mean_wind[world] = draw.mean_wind
+            self.values["sea_state"][world] = draw.sea_state
+            self.values["hs_m"][world] = draw.hs
+            self.values["tp_s"][world] = draw.tp
+            self.values["wind_mps"][world] = float(np.linalg.norm(draw.mean_wind))
+        self.touchdown[ids] = np.nan
+        self.touchdown_time[ids] = self.below_since[ids] = self.touchdown_vz[ids] = np.nan
+        self.just_ended[ids] = False
+        if all(draw is not None for draw in self.draws):
+            # The runner's forward after a reset sees the deck references and the wind.
+            self.before_physics_step(sim)
+            self.before_velocity_stage(sim)
+
+    def before_control_step(self, sim: base.SimArrays, action: np.ndarray) -> None:
+        """Turns actions (N, 1) or (N, 4) in [-1, 1] into rotor or rate-loop commands."""
+        action = np.clip(np.asarray(action, float).reshape(self.num_worlds, -1), -1.0, 1.0)
+        collective = self.airframe.max_thrust * (action[:, 0] + 1.0) / 2.0
+        if self.config.free_flight:
+            self.rate_command[:, 0] = collective
+            self.rate_command[:, 1:] = action[:, 1:4] * MAX_RATES
+        else:
+            sim.ctrl[:, self.airframe.rotors] = collective[:, None]
+
+    def before_physics_step(self, sim: base.SimArrays) -> None:
+        """Sets every world's deck servo references and rate-loop thrusts for one step."""
+        index, active = self.index, self.deck_series
+        position, velocity = self.deck_waves.position_and_velocity(sim.time())
+        axes = self.deck_axes[:, active]
+        sim.ctrl[:, index.position_servos[active]] = position * axes
+        sim.ctrl[:, index.velocity_servos[active]] = velocity * axes
+        if self.config.free_flight:
+            command = self.rate_command
+            thrust = rotor_thrusts(
+                self.airframe, command[:, 0], command[:, 1:], sim.sensordata[:, index.gyro]
+            )
+            sim.ctrl[:, self.airframe.rotors] = thrust
+
+    def before_velocity_stage(self, sim: base.SimArrays) -> None:
+        """Sets every world's wind for its current time: the mean plus the gusts (`full`)."""
+        if self.config.free_flight:
+            gusts, _ = self.gust_waves.position_and_velocity(sim.time())
+            sim.wind[:] = self.mean_wind + gusts
+
+    def after_physics_step(
+        self, sim: base.SimArrays, before: np.ndarray, time_before: np.ndarray
+    ) -> None:
+        """Keeps, for worlds touching anything for the first time, the state before the step."""
+        first = touched(self.index.layout.split(sim.sensordata)) & np.isnan(self.touchdown_time)
+        self.touchdown[first] = before[first]
+        self.touchdown_time[first] = time_before[first]
+
+    def after_control_step(self, sim: base.SimArrays) -> None:
+        """Classifies the running worlds after a control step: landed, crashed, out of bounds."""
+        sensors = self.index.layout.split(sim.sensordata)
+        time = sim.time()
+        newly_below = np.isnan(self.below_since) & (relative_height(sensors) <= _BELOW_HEIGHT)
+        self.below_since[newly_below] = time[newly_below]
+        running = was_running = self.running()
+        self.touchdown_vz[:] = np.nan
+        contact = running & ~np.isnan(self.touchdown_time)
+        if contact.any():
+            metrics = touchdown_metrics(self.index.layout.split(self.touchdown[contact]))
+            ids = np.flatnonzero(contact)
+            landed = metrics["success"]
+            self.reason[ids] = np.where(
+                landed, base.REASON_INDEX["landed"], base.REASON_INDEX["crashed"]
+            )
+            for name in ("touchdown_vz_rel_mps", "touchdown_vxy_rel_mps", "landing_error_m"):
+                self.values[name][ids] = metrics[name]
+            self.values["tilt_deg"][ids] = metrics["tilt_deg"]
+            self.touchdown_vz[ids] = metrics["touchdown_vz_rel_mps"]
+            touchdown = self.touchdown_time[ids]
+            below = np.fmin(self.below_since[ids], touchdown)
+            self.values["time_to_land_s"][ids] = np.where(landed, touchdown, np.nan)
+            self.values["time_to_land_below_5m_s"][ids] = np.where(
+                landed, touchdown - below, np.nan
+            )
+        undecided = running & ~contact
+        self.reason[undecided & ditched(sensors)] = base.REASON_INDEX["crashed"]
+        undecided &= self.running()
+        self.reason[undecided & out_of_bounds(sensors)] = base.REASON_INDEX["out_of_bounds"]
+        self.just_ended = was_running & ~self.running()
+
+    def observe(self, sim: base.SimArrays) -> dict[str, np.ndarray]:
+        """Returns the task's observation arrays for every world."""
+        sensors = self.index.layout.split(sim.sensordata)
+        thrust = sim.act[:, self.airframe.rotor_act]
+        observe = observe_full if self.config.free_flight else observe_vertical
+        return observe(sensors, thrust, self.airframe.max_thrust)
+
+    def reward(self, sim: base.SimArrays) -> np.ndarray:
+        """Returns every world's reward (N,) for the step just judged.
+
+        The terminal bonus or penalty is paid only in the step that ended the episode.
+        """
+        sensors = self.index.layout.split(sim.sensordata)
+        reason = np.where(self.just_ended, self.reason, base.REASON_INDEX["running"])
+        return reward(self.config.reward, sensors, reason, self.touchdown_vz)

@@ -1,0 +1,187 @@
+"""A run's checkpoints: networks, optimizers, exploration, RNG states, buffer; best policy.
+
+Every file is one safetensors file written atomically and read without pickle
+(mjland.policies.checkpoints). `--resume RUN_DIR` brings back the networks and their targets,
+the optimizers, exploration annealing, RNG states, frame count and (when saved) the replay
+buffer.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import random
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import torch
+from torchrl.data import TensorDictReplayBuffer
+
+from mjland import policies, tasks
+from mjland.evaluation import versions
+from mjland.train import replay
+from mjland.train.config import Run, to_mapping
+
+
+def rng_states() -> dict[str, Any]:
+    """Returns the RNG states training draws from (torch, CUDA, Python)."""
+    states: dict[str, Any] = {"torch": torch.get_rng_state(), "python": random.getstate()}
+    if torch.cuda.is_available():
+        states["cuda"] = torch.cuda.get_rng_state_all()
+    return states
+
+
+def set_rng_states(states: Mapping[str, Any]) -> None:
+    """Restores RNG states saved by rng_states."""
+    torch.set_rng_state(states["torch"])
+    version, internal, gauss = states["python"]
+    random.setstate((version, tuple(internal), gauss))
+    if "cuda" in states and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(list(states["cuda"]))
+
+
+def policy_metadata(run: Run, network_spec: Mapping[str, Any], action: Mapping[str, Any]) -> dict:
+    """Returns the metadata["policy"] section CheckpointPolicy rebuilds the policy from."""
+    section = {
+        "observation_keys": [entry[0] for entry in network_spec["inputs"]],
+        "network": dict(network_spec),
+        "action": dict(action),
+    }
+    timestep = run.training_timestep()
+    if timestep is not None:
+        section["control_timestep"] = timestep
+    return section
+
+
+def run_metadata(run: Run, frames: int) -> dict[str, Any]:
+    """Returns what every checkpoint of a run records: recipe, task, frames, seed, versions."""
+    return {
+        "recipe_name": run.name,
+        "recipe": to_mapping(run.cfg),
+        "task": run.task,
+        "frames": int(frames),
+        "seed": run.cfg.seed,
+        "versions": versions(),
+        "fingerprint": tasks.fingerprint(*tasks.split_name(run.task)),
+        "wall_s": run.wall_s,
+        "machine": machine(),
+    }
+
+
+def machine() -> str:
+    """Returns a one-line description of this machine: CPU model, cores and GPU if any."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    text = f"{cpu}, {os.cpu_count()} cores, {platform.system()}"
+    if torch.cuda.is_available():
+        text += f", {torch.cuda.get_device_name(0)}"
+    return text
+
+
+def save_training(
+    run: Run,
+    frames: int,
+    modules: Mapping[str, torch.nn.Module],
+    optimizers: Mapping[str, torch.optim.Optimizer],
+    policy: tuple[torch.nn.Module, dict[str, Any]],
+    buffer: TensorDictReplayBuffer,
+    extra: Mapping[str, Any] | None = None,
+) -> None:
+    """Writes checkpoint.safetensors, policy.safetensors and (if configured) buffer.safetensors.
+
+    modules: every nn.Module whose state dict is saved (loss modules hold online and target
+    networks; exploration modules their annealing). policy: (greedy network, policy metadata).
+    """
+    tensors: dict[str, torch.Tensor] = {}
+    network, policy_section = policy
+    for name, value in network.state_dict().items():
+        tensors[f"policy.{name}"] = value.detach().clone()  # the loss shares these weights
+    for key, module in modules.items():
+        for name, value in module.state_dict().items():
+            tensors[f"{key}.{name}"] = value
+    encoded_optim, optim_tensors = policies.pack_state(
+        {k: o.state_dict() for k, o in optimizers.items()}, "optim"
+    )
+    encoded_rng, rng_tensors = policies.pack_state(rng_states(), "rng")
+    tensors.update(optim_tensors)
+    tensors.update(rng_tensors)
+    metadata = run_metadata(run, frames)
+    metadata.update(
+        {
+            "policy": policy_section,
+            "modules": sorted(modules),
+            "optimizers": encoded_optim,
+            "rng": encoded_rng,
+            "buffer_saved": bool(run.cfg.replay_buffer.checkpoint),
+            "extra": dict(extra or {}),
+        }
+    )
+    if run.cfg.replay_buffer.checkpoint:
+        replay.save_buffer(buffer, run.dir / "buffer.safetensors")
+    policies.save_checkpoint(run.dir / "checkpoint.safetensors", tensors, metadata)
+    policy_tensors = {k: v for k, v in tensors.items() if k.startswith("policy.")}
+    policy_only = run_metadata(run, frames)
+    policy_only["policy"] = policy_section
+    policies.save_checkpoint(run.dir / "policy.safetensors", policy_tensors, policy_only)
+
+
+def keep_best(
+    run: Run,
+    frames: int,
+    network: torch.nn.Module,
+    policy_section: Mapping[str, Any],
+    report: Mapping[str, Any],
+) -> bool:
+    """Writes best_policy.safetensors when an evaluation is at least the best one so far.
+
+    Judged on the recipe's evaluation seeds (never a card's episodes); the later of equal
+    evaluations wins. Returns whether it was written.
+    """
+    path = run.dir / "best_policy.safetensors"
+    if path.is_file():
+        _, metadata = policies.load_checkpoint(path)
+        if report["success_rate"] < metadata["evaluation"]["success_rate"]:
+            return False
+    tensors = {f"policy.{k}": v.detach().clone() for k, v in network.state_dict().items()}
+    metadata = run_metadata(run, frames)
+    metadata["policy"] = dict(policy_section)
+    metadata["evaluation"] = {
+        "success_rate": report["success_rate"],
+        "episodes": report["episodes"],
+        "seed": report["seed"],
+    }
+    policies.save_checkpoint(path, tensors, metadata)
+    return True
+
+
+def restore_training(
+    run: Run,
+    modules: Mapping[str, torch.nn.Module],
+    optimizers: Mapping[str, torch.optim.Optimizer],
+    buffer: TensorDictReplayBuffer,
+) -> dict[str, Any]:
+    """Loads a resumed run's state into freshly built modules, optimizers and buffer.
+
+    Returns the checkpoint's `extra` section. The buffer comes back when it was saved;
+    otherwise it starts empty and refills (collector.init_random_frames counts again).
+    """
+    tensors, metadata = run.resumed["tensors"], run.resumed["metadata"]
+    for key, module in modules.items():
+        prefix = f"{key}."
+        state = {k.removeprefix(prefix): v for k, v in tensors.items() if k.startswith(prefix)}
+        module.load_state_dict(state)
+    states = policies.unpack_state(metadata["optimizers"], tensors)
+    for key, optimizer in optimizers.items():
+        optimizer.load_state_dict(states[key])
+    set_rng_states(policies.unpack_state(metadata["rng"], tensors))
+    path = run.dir / "buffer.safetensors"
+    if metadata.get("buffer_saved") and path.is_file():
+        replay.load_buffer(buffer, path)
+    return metadata.get("extra", {})

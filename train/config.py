@@ -1,0 +1,298 @@
+"""Recipes: every training setting declared once, with its default and a line of doc.
+
+A recipe is a flat YAML file in configs/ with top-level `algorithm`, `seed`, `device` and one
+section per component. It states only what differs from the defaults declared here (and in
+each algorithm's module): a Double-DQN recipe is a task and `loss: {double: true}`. Loading
+checks every key and value against the declarations and says which field is wrong and what
+it expects; `section.key=value` overrides (values parsed as YAML) are checked the same way.
+
+    name, recipe = load_recipe("rocket_discrete_dqn", ["loss.double=true"])
+    recipe.loss.gamma, recipe.env.task
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import time
+import types
+import typing
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, Literal
+
+import torch
+import yaml
+
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+TRAINING_SEED_MIN = 2**30  # (-) evaluation uses seeds from 0 up: training never meets them
+# The rocket paper's networks (hidden layers): V1 2x128, V2 2x256, V3 and V4 512-256-128.
+NETWORK_PRESETS = {
+    "V1": [128, 128],
+    "V2": [256, 256],
+    "V3": [512, 256, 128],
+    "V4": [512, 256, 128],
+}
+_NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")  # YAML 1.1 reads 1e-4 as text
+
+
+class RecipeError(ValueError):
+    """A recipe or an override that cannot be used: unknown name or key, wrong type."""
+
+
+class TrainingError(RuntimeError):
+    """Training cannot go on (a collector worker died, a run folder is not resumable)."""
+
+
+def doc(default: Any, text: str) -> Any:
+    """Declares a recipe field: its default (copied for lists and dicts) and one line of doc."""
+    if isinstance(default, list | dict):
+        return dataclasses.field(
+            default_factory=lambda: type(default)(default), metadata={"doc": text}
+        )
+    return dataclasses.field(default=default, metadata={"doc": text})
+
+
+def section(factory: Any, text: str) -> Any:
+    """Declares a recipe section: its dataclass (with the algorithm's defaults) and its doc."""
+    return dataclasses.field(default_factory=factory, metadata={"doc": text})
+
+
+# -- Sections every algorithm has. ------------------------------------------------------------
+
+
+@dataclasses.dataclass
+class Env:
+    """The task trained on and how many worlds collect it."""
+
+    task: str = doc("", "DOMAIN/TASK")
+    num_envs: int = doc(16, "worlds per collector (one batched env)")
+    task_kwargs: dict = doc({}, "task keyword arguments (reward, sea_state, ...)")
+    environment_kwargs: dict = doc(
+        {}, "dm_control Environment arguments (time_limit, control_timestep)"
+    )
+    reward_scale: float = doc(1.0, "factor on the rewards learned from (logs keep the task's)")
+
+
+@dataclasses.dataclass
+class Collector:
+    """TorchRL's Collector (local) or RayCollector (ray) and the frame budget."""
+
+    backend: Literal["local", "ray"] = doc(
+        "local", "local: one process; ray: TorchRL's RayCollector"
+    )
+    num_workers: int = doc(1, "ray: collector actors, each owning a batched env")
+    ray_address: str | None = doc(None, "ray: cluster address (auto, HOST:6379); null: local")
+    frames_per_batch: int = doc(256, "frames per collected batch (all worlds together)")
+    total_frames: int = doc(512000, "frames to train for")
+    init_random_frames: int = doc(5120, "uniform random actions before the policy acts")
+    timeout_s: float = doc(300.0, "ray: fail when no batch arrives for this long (s)")
+
+
+@dataclasses.dataclass
+class ReplayBuffer:
+    """TorchRL's TensorDictReplayBuffer on a LazyTensorStorage."""
+
+    size: int = doc(200000, "transitions kept (demonstrations included)")
+    batch_size: int = doc(128, "transitions per update")
+    prioritized: bool = doc(False, "prioritized replay (Schaul et al. 2016)")
+    alpha: float = doc(0.6, "prioritized: priority exponent")
+    beta: float = doc(0.4, "prioritized: importance-sampling exponent")
+    priority_eps: float = doc(1e-6, "prioritized: added to |TD error|")
+    checkpoint: bool = doc(True, "save the buffer with each checkpoint (else resume refills)")
+
+
+@dataclasses.dataclass
+class Logger:
+    """The run folder, its logs and how often it checkpoints."""
+
+    dir: str | None = doc(None, "run folder (default runs/<recipe>-<timestamp>)")
+    tensorboard: bool = doc(True, "also log to TensorBoard when it is installed")
+    checkpoint_interval: int = doc(50000, "frames between checkpoints")
+
+
+@dataclasses.dataclass
+class Eval:
+    """Evaluations during training (mjland.evaluate), on seeds no card reports."""
+
+    interval: int = doc(50000, "frames between evaluations (0: only at the end)")
+    episodes: int = doc(20, "episodes per evaluation")
+    seed: int = doc(0, "evaluation seed: episode i uses random = seed + i")
+    task_kwargs: dict = doc({}, "task keyword arguments for evaluation")
+
+
+@dataclasses.dataclass
+class Recipe:
+    """What every recipe holds; an algorithm's module subclasses it with its own sections."""
+
+    algorithm: str = doc("", "which loop trains (ddpg, dqn)")
+    seed: int = doc(TRAINING_SEED_MIN, f"training seed, >= 2**30 ({TRAINING_SEED_MIN})")
+    device: Literal["cpu", "cuda", "auto"] = doc("auto", "where networks train")
+    env: Env = section(Env, "the task and its worlds")
+    collector: Collector = section(Collector, "collection")
+    replay_buffer: ReplayBuffer = section(ReplayBuffer, "replay")
+    logger: Logger = section(Logger, "logs and checkpoints")
+    eval: Eval = section(Eval, "evaluations during training")
+
+
+def hidden_sizes(value: list[int] | str) -> list[int]:
+    """Returns hidden layer sizes from a list or a preset name (V1-V4)."""
+    return list(NETWORK_PRESETS[value]) if isinstance(value, str) else list(value)
+
+
+# -- Checking values against their declared types. ----------------------------------------------
+
+
+def _describe(hint: Any) -> str:
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin is Literal:
+        return "one of " + ", ".join(map(str, args))
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join("null" if a is type(None) else _describe(a) for a in args)
+    if origin is list:
+        return "a list of integers like [64, 64]"
+    return {int: "an integer", float: "a number", bool: "true or false", dict: "a mapping"}.get(
+        hint, "a string"
+    )
+
+
+def _coerce(hint: Any, value: Any) -> tuple[bool, Any]:
+    """Returns (fits, value as stored) of a value against a type hint."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin is Literal:
+        return value in args, value
+    if origin in (typing.Union, types.UnionType):
+        for arg in args:
+            fits, coerced = (value is None, None) if arg is type(None) else _coerce(arg, value)
+            if fits:
+                return True, coerced
+        return False, value
+    if origin is list:
+        return isinstance(value, list) and all(type(v) is int for v in value), value
+    if hint is float:
+        if isinstance(value, str) and _NUMBER.match(value.strip()):
+            value = float(value)
+        fits = isinstance(value, int | float) and not isinstance(value, bool)
+        return fits, float(value) if fits else value
+    if hint is int:
+        return isinstance(value, int) and not isinstance(value, bool), value
+    return isinstance(value, hint), value
+
+
+def check_value(name: str, hint: Any, value: Any) -> Any:
+    """Returns the value as stored (ints to floats where a float is declared), or RecipeError."""
+    fits, coerced = _coerce(hint, value)
+    if not fits:
+        raise RecipeError(f"{name} must be {_describe(hint)}, got {value!r}")
+    return coerced
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _fields(cls: type) -> dict[str, dataclasses.Field]:
+    return {field.name: field for field in dataclasses.fields(cls)}
+
+
+def from_mapping(cls: type, data: Mapping[str, Any]) -> Any:
+    """Returns a recipe dataclass from a mapping, its defaults for what the mapping leaves out.
+
+    Unknown keys and values of the wrong type raise RecipeError naming the field.
+    """
+    return _merged(cls(), data, "")
+
+
+def _merged(default: Any, data: Mapping[str, Any], prefix: str) -> Any:
+    """Returns a copy of a recipe (or section) dataclass with a mapping's values set on it."""
+    if not isinstance(data, Mapping):
+        raise RecipeError(f"section {prefix.rstrip('.')} must be a mapping of fields")
+    cls = type(default)
+    fields, hints = _fields(cls), _hints(cls)
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        where = f" in {prefix.rstrip('.')}" if prefix else ""
+        raise RecipeError(
+            f"unknown recipe key {prefix}{unknown[0]}; known{where}: {', '.join(fields)}"
+        )
+    values = {}
+    for name, value in data.items():
+        if dataclasses.is_dataclass(hints[name]):
+            values[name] = _merged(getattr(default, name), value, f"{prefix}{name}.")
+        else:
+            values[name] = check_value(f"{prefix}{name}", hints[name], value)
+    return dataclasses.replace(default, **values)
+
+
+def to_mapping(recipe: Any) -> dict[str, Any]:
+    """Returns a recipe as nested dicts (what checkpoints and run folders record)."""
+    return dataclasses.asdict(recipe)
+
+
+def field_docs(cls: type, prefix: str = "") -> dict[str, str]:
+    """Returns {"section.key": doc} of every field of a recipe class."""
+    docs = {}
+    hints = _hints(cls)
+    for name, field in _fields(cls).items():
+        if dataclasses.is_dataclass(hints[name]):
+            docs.update(field_docs(hints[name], f"{prefix}{name}."))
+        else:
+            docs[f"{prefix}{name}"] = field.metadata.get("doc", "")
+    return docs
+
+
+def apply_overrides(recipe: Any, overrides: Sequence[str]) -> Any:
+    """Returns a copy of the recipe with `section.key=value` overrides applied."""
+    data = to_mapping(recipe)
+    known = field_docs(type(recipe))
+    for pair in overrides:
+        name, sep, text = pair.partition("=")
+        if not sep or not name:
+            raise RecipeError(
+                f"overrides are KEY=VALUE (e.g. collector.total_frames=1000), got {pair!r}"
+            )
+        if name not in known:
+            raise RecipeError(f"unknown recipe key {name}; known: {', '.join(sorted(known))}")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise RecipeError(f"{name}: cannot parse value {text!r}") from None
+        *sections, key = name.split(".")
+        target = data
+        for part in sections:
+            target = target[part]
+        target[key] = value
+    return from_mapping(type(recipe), data)
+
+
+@dataclasses.dataclass
+class Run:
+    """A recipe being trained: its name, folder, device and, when resumed, the saved state."""
+
+    name: str
+    cfg: Any  # the algorithm's Recipe
+    dir: Path
+    device: torch.device
+    resumed: dict[str, Any] | None = None  # {"tensors", "metadata"} of checkpoint.safetensors
+    started: float = dataclasses.field(default_factory=time.perf_counter)
+
+    @property
+    def task(self) -> str:
+        """Returns the task trained on ("domain/task")."""
+        return self.cfg.env.task
+
+    @property
+    def frames(self) -> int:
+        """Returns the frames already trained (0 for a new run)."""
+        return int(self.resumed["metadata"]["frames"]) if self.resumed else 0
+
+    @property
+    def wall_s(self) -> float:
+        """Returns the wall-clock seconds trained so far, earlier sessions of a resume included."""
+        before = float(self.resumed["metadata"].get("wall_s", 0.0)) if self.resumed else 0.0
+        return before + time.perf_counter() - self.started
+
+    def training_timestep(self) -> float | None:
+        """Returns the control step the recipe trains at when it overrides the task's."""
+        timestep = self.cfg.env.environment_kwargs.get("control_timestep")
+        return None if timestep is None else float(timestep)

@@ -1,0 +1,177 @@
+"""The training envs of a recipe, the observation keys networks read, baseline demonstrations."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+from torchrl.envs import (
+    Compose,
+    DoubleToFloat,
+    InitTracker,
+    RewardScaling,
+    RewardSum,
+    TransformedEnv,
+)
+
+from mjland import tasks
+from mjland.envs.torchrl_env import make_torchrl
+from mjland.train.config import Env, RecipeError, Run
+
+_DEMO_SEED_OFFSET = 2**29  # (-) demonstration episodes use seed + 2**29 + i: still >= 2**30
+
+
+@functools.cache
+def observation_specs(task: str) -> dict[str, Any]:
+    """Returns the policy's observation specs of a task (its dm_control observation_spec).
+
+    Only these keys feed a policy: the outcome keys (success, reason, metrics, context) the
+    TorchRL envs carry beside them never do.
+    """
+    env = tasks.load(*tasks.split_name(task))
+    specs = dict(env.observation_spec())
+    env.physics.free()
+    return specs
+
+
+def network_inputs(task: str, scales: Mapping[str, Any] | None = None) -> list[list[Any]]:
+    """Returns [[key, shape, scale], ...] for a Network: images scaled by 1 / their maximum.
+
+    `scales` (a recipe's network.input_scales) sets the factor of named keys, so that inputs
+    of metres and metres per second enter the network at order one; the factors are part of
+    the network spec, so the shipped policy applies them too.
+    """
+    specs = observation_specs(task)
+    unknown = sorted(set(scales or {}) - set(specs))
+    if unknown:
+        raise RecipeError(
+            f"network.input_scales names {', '.join(unknown)}, not observations of {task} "
+            f"({', '.join(specs)})"
+        )
+    inputs = []
+    for key, spec in specs.items():
+        scale = 1.0
+        if len(spec.shape) >= 2 and hasattr(spec, "maximum"):
+            scale = 1.0 / float(np.max(spec.maximum))
+        scale = (scales or {}).get(key, scale)
+        if isinstance(scale, list):
+            if len(spec.shape) != 1 or len(scale) != spec.shape[0]:
+                raise RecipeError(
+                    f"network.input_scales.{key} has {len(scale)} factors; {key} has shape "
+                    f"{list(spec.shape)} (give one number, or one per element of a vector)"
+                )
+            scale = [float(v) for v in scale]
+        elif isinstance(scale, int | float) and not isinstance(scale, bool):
+            scale = float(scale)
+        else:
+            raise RecipeError(f"network.input_scales.{key} must be a number or a list of them")
+        inputs.append([key, list(spec.shape), scale])
+    return inputs
+
+
+def transition_keys(task: str) -> list[Any]:
+    """Returns the keys a replay buffer keeps of a transition (no outcome keys)."""
+    observation = list(observation_specs(task))
+    flags = ["reward", "done", "terminated", "truncated"]
+    return [*observation, "action", *(("next", k) for k in [*observation, *flags])]
+
+
+def make_env(env: Env, seed: int, device: str = "cpu") -> TransformedEnv:
+    """Returns the training env of a recipe's env section: world i seeded `seed + i`.
+
+    The batched env, with float64 keys cast to float32, an InitTracker (OU noise resets on
+    it), a RewardSum (episode returns for the logs) and, when env.reward_scale is not 1, the
+    rewards scaled for learning.
+    """
+    domain, task = tasks.split_name(env.task)
+    base = make_torchrl(
+        domain,
+        task,
+        seed=seed,
+        num_envs=env.num_envs,
+        task_kwargs=env.task_kwargs,
+        environment_kwargs=env.environment_kwargs,
+        device=device,
+    )
+    transforms = [DoubleToFloat(), InitTracker(), RewardSum()]  # RewardSum: the task's returns
+    if env.reward_scale != 1.0:
+        transforms.append(RewardScaling(loc=0.0, scale=env.reward_scale))
+    return TransformedEnv(base, Compose(*transforms))
+
+
+def env_factory(run: Run, seed: int) -> Callable[[], TransformedEnv]:
+    """Returns a picklable function building the run's env seeded `seed` (for Ray workers too)."""
+    return functools.partial(make_env, run.cfg.env, seed, "cpu")
+
+
+def record_baseline(
+    run: Run,
+    episodes: int,
+    keys: list[str],
+    encode: Callable[[list[Any]], torch.Tensor],
+) -> list[TensorDict]:
+    """Returns one TensorDict [steps] per episode of the task's baseline controller (demo = True).
+
+    Episode i runs the dm_control env of the recipe (task kwargs and control step) with
+    random = seed + 2**29 + i; observations are float32 like the training env's; `encode`
+    turns the episode's actions into the env's action tensor (one-hot, or float).
+    """
+    domain, name = tasks.split_name(run.task)
+    env_cfg = run.cfg.env
+    recorded = []
+    for episode in range(episodes):
+        seed = run.cfg.seed + _DEMO_SEED_OFFSET + episode
+        env = tasks.load(
+            domain,
+            name,
+            {**env_cfg.task_kwargs, "random": seed},
+            env_cfg.environment_kwargs or None,
+        )
+        policy = tasks.baseline(domain, name)
+        time_step = env.reset()
+        policy.reset(env, seed)
+        rows: dict[str, list[Any]] = {"obs": [], "action": [], "next": [], "reward": [], "end": []}
+        while not time_step.last():
+            action = policy(time_step.observation)
+            next_step = env.step(action)
+            rows["obs"].append(time_step.observation)
+            rows["action"].append(action)
+            rows["next"].append(next_step.observation)
+            rows["reward"].append(float(next_step.reward or 0.0) * env_cfg.reward_scale)
+            terminated = next_step.last() and next_step.discount == 0.0
+            rows["end"].append((next_step.last(), terminated))
+            time_step = next_step
+        env.physics.free()
+        recorded.append(_episode(rows, keys, encode))
+    return recorded
+
+
+def _episode(
+    rows: Mapping[str, list[Any]], keys: list[str], encode: Callable[[list[Any]], torch.Tensor]
+) -> TensorDict:
+    """Returns one recorded episode as a TensorDict [steps] in the replay buffer's layout."""
+    steps = len(rows["action"])
+
+    def stack(observations: list[Any], key: str) -> torch.Tensor:
+        return torch.as_tensor(np.stack([o[key] for o in observations]), dtype=torch.float32)
+
+    ends = torch.tensor(rows["end"], dtype=torch.bool)
+    return TensorDict(
+        {
+            **{key: stack(rows["obs"], key) for key in keys},
+            "action": encode(rows["action"]),
+            "demo": torch.ones(steps, 1, dtype=torch.bool),
+            "next": {
+                **{key: stack(rows["next"], key) for key in keys},
+                "reward": torch.tensor(rows["reward"], dtype=torch.float32)[:, None],
+                "done": ends[:, :1],
+                "terminated": ends[:, 1:],
+                "truncated": ends[:, :1] & ~ends[:, 1:],
+            },
+        },
+        batch_size=[steps],
+    )

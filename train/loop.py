@@ -1,0 +1,209 @@
+"""The one off-policy training loop: collect, store, update, evaluate, keep the best, checkpoint.
+
+An algorithm (mjland.train.ddpg, mjland.train.dqn) provides a `Learner`: its networks, losses
+and optimizers, the exploring policy the collector acts with, how a collected batch becomes
+replay transitions and how a sampled batch updates the networks. The loop does the rest, the
+same for every algorithm:
+
+    restore (--resume) -> demonstrations, pre-training -> for each collected batch:
+        log episodes -> store -> advance exploration -> updates (after warm-up) -> sync
+        -> evaluate and keep the best (eval.interval) -> checkpoint (logger.checkpoint_interval)
+    -> final evaluation -> checkpoint -> learning curve
+
+Ctrl-C checkpoints first, so `--resume` continues from where it stopped. The envs of a resumed
+run start fresh episodes seeded `seed + frames`, so it never replays an earlier episode.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+from collections.abc import Mapping
+from typing import Any, Protocol
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+
+from mjland import policies
+from mjland.evaluation import evaluate
+from mjland.train import checkpoints, collect, replay
+from mjland.train.config import Run
+from mjland.train.logs import RunLogger
+
+
+class Learner(Protocol):
+    """What an algorithm gives the loop; built from the run, before the loop starts."""
+
+    modules: dict[str, torch.nn.Module]  # saved in checkpoints: losses (with targets), exploration
+    optimizers: dict[str, torch.optim.Optimizer]
+    policy: Any  # the exploring TensorDict policy the collector acts with
+    network: torch.nn.Module  # the greedy network a shipped policy runs
+    network_spec: dict[str, Any]  # its spec (mjland.policies.build_network)
+    action: dict[str, Any]  # {"kind": "discrete"} or {"kind": "continuous", "low", "high"}
+
+    def demonstrations(self) -> TensorDictBase | None:
+        """Returns baseline transitions to keep in the buffer for good, or None."""
+
+    def pretrain(self, buffer: Any) -> dict[str, float]:
+        """Pre-trains on the buffer's demonstrations alone; returns the last update's scalars."""
+
+    def transitions(self, batch: TensorDictBase) -> TensorDictBase:
+        """Returns the replay buffer's rows of a collected batch (flat)."""
+
+    def explored(self, frames: int) -> dict[str, float]:
+        """Advances exploration by `frames` collected frames; returns scalars to log."""
+
+    def update(self, sample: TensorDictBase, buffer: Any) -> dict[str, float]:
+        """Takes one gradient step on a sampled batch; returns the scalars to log."""
+
+
+def quiet_torchrl() -> None:
+    """Keeps TorchRL's INFO lines off stderr, where the progress bar lives."""
+    logging.getLogger("torchrl").setLevel(logging.WARNING)
+
+
+def due(frames: int, previous: int, interval: int) -> bool:
+    """Returns whether a multiple of `interval` was crossed going from `previous` to `frames`."""
+    return interval > 0 and frames // interval > previous // interval
+
+
+def evaluate_policy(run: Run, policy: Any) -> dict[str, Any]:
+    """Evaluates a greedy policy with mjland.evaluate on the recipe's evaluation seeds.
+
+    On the task's own control step, as users evaluate: a policy trained at a longer one holds
+    its actions (policies.NetworkPolicy), which repeats the training env's physics exactly.
+    """
+    cfg = run.cfg.eval
+    environment_kwargs = dict(run.cfg.env.environment_kwargs)
+    environment_kwargs.pop("control_timestep", None)
+    return evaluate(
+        run.task,
+        policy,
+        episodes=cfg.episodes,
+        seed=cfg.seed,
+        task_kwargs={**run.cfg.env.task_kwargs, **cfg.task_kwargs},
+        environment_kwargs=environment_kwargs or None,
+    )
+
+
+def evaluation_scalars(report: Mapping[str, Any], run: Run) -> dict[str, float]:
+    """Returns the scalars logged of an evaluation report, with the run's wall clock so far."""
+    values = {"eval/success_rate": report["success_rate"], "eval/wall_s": run.wall_s}
+    mean_return = report["metrics"].get("return", {}).get("mean")
+    if mean_return is not None:
+        values["eval/return"] = mean_return
+    return values
+
+
+class _Trainer:
+    """One run of the loop: the learner, buffer, logger and their bookkeeping."""
+
+    def __init__(self, run: Run, learner: Learner) -> None:
+        self.run, self.learner = run, learner
+        self.buffer = replay.make_replay_buffer(run.cfg.replay_buffer)
+        self.extra: dict[str, Any] = {}
+        if run.resumed:
+            self.extra = checkpoints.restore_training(
+                run, learner.modules, learner.optimizers, self.buffer
+            )
+        self.logger = RunLogger(run, run.cfg.collector.total_frames)
+        self.policy_section = checkpoints.policy_metadata(run, learner.network_spec, learner.action)
+
+    def greedy_policy(self) -> policies.NetworkPolicy:
+        """Returns a copy of the greedy network as a policy mjland.evaluate runs."""
+        network = copy.deepcopy(self.learner.network).cpu().eval()
+        keys = [entry[0] for entry in self.learner.network_spec["inputs"]]
+        return policies.NetworkPolicy(
+            network, keys, self.learner.action, "network", self.run.training_timestep()
+        )
+
+    def evaluate(self, frames: int) -> dict[str, Any]:
+        """Evaluates the greedy policy, logs it, keeps it if it is the run's best so far."""
+        report = evaluate_policy(self.run, self.greedy_policy())
+        self.logger.log(evaluation_scalars(report, self.run), frames)
+        checkpoints.keep_best(self.run, frames, self.learner.network, self.policy_section, report)
+        return report
+
+    def checkpoint(self, frames: int) -> None:
+        """Writes the run's checkpoint, its policy and (when configured) its buffer."""
+        learner = self.learner
+        checkpoints.save_training(
+            self.run,
+            frames,
+            learner.modules,
+            learner.optimizers,
+            (learner.network, self.policy_section),
+            self.buffer,
+            self.extra,
+        )
+
+    def add_demonstrations(self) -> None:
+        """Keeps the learner's demonstrations in the buffer for good, then pre-trains on them.
+
+        A resumed run whose buffer came back already holds them (and was pre-trained).
+        """
+        buffer = self.buffer
+        if buffer.writer.protected:
+            return
+        demos = self.learner.demonstrations()
+        if demos is None:
+            return
+        buffer.extend(demos)
+        buffer.writer.protected = len(demos)
+        if not self.extra.get("pretrained"):
+            parts = self.learner.pretrain(buffer)
+            if parts:
+                self.logger.log({f"pretrain/{k.split('/')[-1]}": v for k, v in parts.items()}, 0)
+        self.extra["pretrained"] = True
+
+
+def train_off_policy(run: Run, learner: Learner) -> dict[str, Any]:
+    """Trains a run with its learner through the loop; returns its summary.
+
+    The summary: frames, frames/s and updates/s of collection with updates (the final
+    evaluation left out), the last evaluation report, and the number of updates.
+    """
+    cfg = run.cfg
+    trainer = _Trainer(run, learner)
+    trainer.add_demonstrations()
+    buffer, logger = trainer.buffer, trainer.logger
+    frames = run.frames
+    total_frames = cfg.collector.total_frames
+    collector, sync = collect.make_collector(
+        run, learner.policy, seed=cfg.seed + frames, total_frames=max(0, total_frames - frames)
+    )
+    warmup = max(cfg.collector.init_random_frames, cfg.replay_buffer.batch_size)
+    report: dict[str, Any] | None = None
+    evaluated_at = -1
+    parts: dict[str, float] = {}
+    logger.start()
+    try:
+        for batch in collect.batches(collector, cfg.collector.timeout_s):
+            previous, frames = frames, frames + batch.numel()
+            logger.log(logger.episodes(batch), frames)
+            buffer.extend(learner.transitions(batch))
+            exploration = learner.explored(batch.numel())
+            if frames >= warmup and len(buffer) >= cfg.replay_buffer.batch_size:
+                for _ in range(cfg.optim.updates_per_batch):
+                    parts = learner.update(buffer.sample(), buffer)
+                    logger.updates += 1
+                sync()
+            logger.log({**parts, **exploration}, frames)
+            if due(frames, previous, cfg.eval.interval):
+                report, evaluated_at = trainer.evaluate(frames), frames
+            if due(frames, previous, cfg.logger.checkpoint_interval):
+                trainer.checkpoint(frames)
+            logger.progress(frames, frames - previous, {"loss": parts.get("train/loss", np.nan)})
+    except KeyboardInterrupt:
+        trainer.checkpoint(frames)  # Ctrl-C keeps what was trained: --resume continues from here
+        raise
+    finally:
+        collect.shutdown(collector)
+    rates = logger.rates(frames)  # collection + updates, before the final evaluation
+    if evaluated_at != frames:
+        report = trainer.evaluate(frames)
+    logger.log(rates, frames)
+    trainer.checkpoint(frames)
+    logger.close()
+    return {"frames": frames, **rates, "eval": report, "updates": logger.updates}

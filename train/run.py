@@ -1,0 +1,170 @@
+"""Starting and resuming training runs: recipes by name, run folders, the algorithm's loop.
+
+A run folder holds:
+
+| file | what |
+|---|---|
+| recipe.yaml | the resolved recipe (defaults and overrides applied) |
+| checkpoint.safetensors | networks, targets, optimizer, exploration, RNG states, frame count |
+| buffer.safetensors | the replay buffer (transitions, priorities, cursor), when saved |
+| policy.safetensors | the greedy policy alone: `mjland eval TASK --policy RUN/policy.safetensors` |
+| best_policy.safetensors | the policy of the run's best evaluation so far |
+| logs/scalars/*.csv | TorchRL's CSVLogger: one `step,value` file per scalar (TensorBoard too) |
+| learning_curve.png | evaluation success rate and training return over frames |
+
+`--resume RUN_DIR` continues a run from its checkpoint (mjland.train.loop). With
+`replay_buffer.checkpoint: false` (image recipes: gigabytes) the buffer refills instead and
+DQfD re-records its demonstrations (same seeds, same transitions).
+"""
+
+from __future__ import annotations
+
+import datetime
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import torch
+import yaml
+
+from mjland import policies, tasks
+from mjland.sim.files import write_text
+from mjland.train import ddpg, dqn
+from mjland.train.config import (
+    CONFIG_DIR,
+    NETWORK_PRESETS,
+    TRAINING_SEED_MIN,
+    RecipeError,
+    Run,
+    apply_overrides,
+    from_mapping,
+    to_mapping,
+)
+
+ALGORITHMS = {"ddpg": ddpg, "dqn": dqn}
+RECIPES = {"ddpg": ddpg.DDPGRecipe, "dqn": dqn.DQNRecipe}
+
+
+def recipe_names() -> list[str]:
+    """Returns the names of the recipes in configs/."""
+    return sorted(path.stem for path in CONFIG_DIR.glob("*.yaml"))
+
+
+def parse_recipe(data: Any, source: str) -> Any:
+    """Returns the recipe a mapping describes (defaults for what it leaves out), checked."""
+    if not isinstance(data, dict):
+        raise RecipeError(f"recipe {source} must be a mapping of sections")
+    algorithm = data.get("algorithm")
+    if algorithm not in RECIPES:
+        raise RecipeError(f"algorithm must be one of {', '.join(RECIPES)}, got {algorithm!r}")
+    return check(from_mapping(RECIPES[algorithm], data))
+
+
+def check(recipe: Any) -> Any:
+    """Returns the recipe after the checks no type expresses (seed range, task, presets)."""
+    if recipe.seed < TRAINING_SEED_MIN:
+        raise RecipeError(
+            f"seed must be >= 2**30 ({TRAINING_SEED_MIN}) so training never meets evaluation "
+            f"seeds, got {recipe.seed}"
+        )
+    if not recipe.env.task:
+        raise RecipeError("recipe lacks env.task (DOMAIN/TASK)")
+    tasks.split_name(recipe.env.task)
+    network = recipe.network
+    for name in ("hidden", "actor_hidden", "critic_hidden"):
+        value = getattr(network, name, None)
+        if isinstance(value, str) and value not in NETWORK_PRESETS:
+            raise RecipeError(
+                f"network.{name} must be a list of layer sizes like [256, 256] or a preset "
+                f"{', '.join(NETWORK_PRESETS)}, got {value!r}"
+            )
+    return recipe
+
+
+def load_recipe(recipe: str, overrides: Sequence[str] = ()) -> tuple[str, Any]:
+    """Returns (name, checked recipe) of a recipe name in configs/ or a YAML path."""
+    path = Path(recipe)
+    if recipe.endswith((".yaml", ".yml")):
+        if not path.is_file():
+            raise RecipeError(f"recipe file not found: {recipe}")
+    else:
+        path = CONFIG_DIR / f"{recipe}.yaml"
+        if not path.is_file():
+            raise RecipeError(f"unknown recipe {recipe!r}; known: {', '.join(recipe_names())}")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise RecipeError(f"recipe {path} is not valid YAML: {error}") from None
+    parsed = parse_recipe(data, str(path))
+    return path.stem, check(apply_overrides(parsed, overrides))
+
+
+def _device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise RecipeError("device=cuda but no CUDA device is available; use device=cpu")
+    return torch.device(name)
+
+
+def _resumed(folder: Path, recipe: str | None, overrides: Sequence[str]) -> tuple[str, Any, dict]:
+    """Returns (name, recipe, saved state) of a run folder to continue."""
+    if not (folder / "recipe.yaml").is_file() or not (folder / "checkpoint.safetensors").is_file():
+        raise RecipeError(f"cannot resume {folder}: no recipe.yaml and checkpoint.safetensors")
+    saved = yaml.safe_load((folder / "recipe.yaml").read_text())
+    if not isinstance(saved, dict) or "recipe" not in saved:
+        raise RecipeError(f"cannot resume {folder}: recipe.yaml is not an mjland run's")
+    name = saved.pop("recipe")
+    if recipe is not None and recipe != name:
+        raise RecipeError(f"run {folder} trained recipe {name!r}, not {recipe!r}")
+    cfg = check(apply_overrides(parse_recipe(saved, str(folder / "recipe.yaml")), overrides))
+    tensors, metadata = policies.load_checkpoint(folder / "checkpoint.safetensors")
+    if metadata["frames"] >= cfg.collector.total_frames:
+        raise RecipeError(
+            f"run {folder} already trained {metadata['frames']} frames; continue it with "
+            f"collector.total_frames=N (N > {metadata['frames']})"
+        )
+    return name, cfg, {"tensors": tensors, "metadata": metadata}
+
+
+def start_run(
+    recipe: str | None,
+    overrides: Sequence[str] = (),
+    resume: str | Path | None = None,
+    out: str | Path | None = None,
+) -> Run:
+    """Returns a new run (recipe + overrides) or a resumed one (RUN_DIR/recipe.yaml + overrides)."""
+    if resume is not None:
+        folder = Path(resume)
+        name, cfg, resumed = _resumed(folder, recipe, overrides)
+    else:
+        if recipe is None:
+            raise RecipeError(f"name a recipe ({', '.join(recipe_names())}) or --resume RUN_DIR")
+        name, cfg = load_recipe(recipe, overrides)
+        stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+        folder = Path(out or cfg.logger.dir or Path("runs") / f"{name}-{stamp}")
+        if (folder / "checkpoint.safetensors").exists():
+            raise RecipeError(f"{folder} already holds a run; use --resume {folder} or --out")
+        resumed = None
+    env = tasks.load(
+        *tasks.split_name(cfg.env.task), cfg.env.task_kwargs, cfg.env.environment_kwargs
+    )
+    env.physics.free()  # built only to check the task and its kwargs
+    device = _device(cfg.device)
+    folder.mkdir(parents=True, exist_ok=True)
+    cfg.logger.dir = str(folder)
+    text = yaml.safe_dump({"recipe": name, **to_mapping(cfg)}, sort_keys=False)
+    write_text(folder / "recipe.yaml", text)
+    return Run(name, cfg, folder, device, resumed)
+
+
+def train(
+    recipe: str | None,
+    overrides: Sequence[str] = (),
+    resume: str | Path | None = None,
+    out: str | Path | None = None,
+) -> dict[str, Any]:
+    """Starts (or resumes) a run and trains it with its algorithm's loop; returns its summary."""
+    run = start_run(recipe, overrides, resume, out)
+    summary = ALGORITHMS[run.cfg.algorithm].main(run)
+    return {"run_dir": str(run.dir), **summary}
