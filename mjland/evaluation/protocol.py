@@ -146,6 +146,7 @@ def evaluate(
         "per_episode": per_episode,
         "trajectories": {
             "key": env.task.trajectory_key,
+            "index": env.task.trajectory_index,
             "dt": control_timestep,
             "episodes": trajectories,
         },

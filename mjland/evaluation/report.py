@@ -70,7 +70,8 @@ def plot_report(report: Mapping[str, Any], path: Path) -> None:
     traces = report["trajectories"]
     for trace in traces["episodes"]:
         axes[0].plot(np.arange(len(trace)) * traces["dt"], trace, linewidth=1)
-    axes[0].set(title=f"{traces['key'] or 'trajectory'} (first episodes)", xlabel="time (s)")
+    name = f"{traces['key']}[{traces.get('index', 0)}]"
+    axes[0].set(title=f"{name} (first episodes)", xlabel="time (s)")
     for axis, name in zip(axes[1:], names, strict=False):
         values = [row[name] for row in report["per_episode"] if row.get(name) is not None]
         axis.hist(values, bins=20, color="#3b6ea8")

@@ -95,7 +95,7 @@ DOMAIN = base.Domain(
     compile_model=compiled_model,
     control_timestep=CONTROL_TIMESTEP,
     time_limit=TIME_LIMIT,
-    trajectory=("rocket", 0),
+    trajectory=("rocket", 1),  # the paper's y: the altitude
 )
 DOMAIN.add(
     base.Variant(
@@ -121,7 +121,7 @@ DOMAIN.add(
         Config(control="gimbal", planar=False),
         baseline.RocketGimbal3dPilot,
         "free flight: throttle, two gimbal axes and the roll RCS",
-        trajectory=("position", 0),
+        trajectory=("position", 2),  # the altitude
     )
 )
 SUITE = DOMAIN.suite
