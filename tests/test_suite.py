@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import warnings
 
@@ -10,11 +11,16 @@ import mujoco
 import numpy as np
 import pytest
 from absl.testing import absltest
+from dm_control.utils import containers
 from dm_env import specs, test_utils
 
 import mjland
 from mjland import tasks
 from mjland.envs.gymnasium_env import gym_id
+from mjland.tasks import base, rocket
+from mjland.tasks.rocket.baseline import RocketDiscretePilot
+from mjland.tasks.rocket.config import Config
+from mjland.train import config, run
 
 ALL_TASKS = mjland.ALL_TASKS
 TASK_IDS = [f"{domain}/{task}" for domain, task in ALL_TASKS]
@@ -276,3 +282,43 @@ def test_a_terminal_on_the_last_allowed_step_stays_terminal(name):
         time_step = env.step(policy(time_step.observation))
     assert time_step.discount == 0.0
     assert env.task.outcome(env.physics)["reason"] != "timeout"
+
+
+# -- Declarations: every kwarg and recipe field declared once, with its doc. ----------------
+
+
+@pytest.mark.parametrize("name", TASK_IDS)
+def test_every_task_kwarg_is_a_documented_config_field(name):
+    domain, task = name.split("/")
+    declared = tasks.DOMAINS[domain]
+    fields = declared.kwarg_fields(declared.variants[task])
+    assert list(fields) == tasks.task_kwargs(domain, task)
+    assert all(field.metadata["doc"] for field in fields.values())
+    factory_doc = declared.suite[task].__doc__
+    assert all(f"{kwarg}: " in factory_doc for kwarg in fields)
+
+
+def test_a_variant_is_one_declaration():
+    """A task declared on a copy of a domain builds and steps with no other code."""
+    domain = dataclasses.replace(rocket.DOMAIN, variants={}, suite=containers.TaggedTasks())
+    domain.add(
+        base.Variant(
+            "discrete_3d",
+            Config(control="thrusters", planar=False),
+            RocketDiscretePilot,
+            "free flight with the four thruster actions",
+        )
+    )
+    env = domain.suite["discrete_3d"](random=0, init_noise=0.0)
+    assert env.action_spec().num_values == 4 and "orientation" in env.observation_spec()
+    time_step = env.reset()
+    for _ in range(20):
+        time_step = env.step(3)
+    assert time_step.observation["velocity"][2] > -2.0  # the main engine slows the fall
+    env.physics.free()
+
+
+def test_every_recipe_field_has_a_doc():
+    for recipe in run.RECIPES.values():
+        docs = config.field_docs(recipe)
+        assert docs and all(docs.values()), [k for k, v in docs.items() if not v]
