@@ -19,7 +19,7 @@ from typing import Any
 
 from dm_control.rl import control
 
-from mjland.tasks.base import Domain, Variant
+from mjland.tasks.base import Domain, TaskError, Variant
 from mjland.tasks.fingerprint import rollout_fingerprint
 
 
@@ -41,18 +41,20 @@ ALL_TASKS: tuple[tuple[str, str], ...] = tuple(
 
 def split_name(name: str) -> tuple[str, str]:
     """Returns (domain, task) from "domain/task", with an error naming the known tasks."""
-    domain, _, task = name.partition("/")
+    domain, slash, task = str(name).partition("/")
+    if not slash:
+        raise TaskError(f"tasks are named DOMAIN/TASK (e.g. rocket/gimbal), got {name!r}")
     check(domain, task)
     return domain, task
 
 
 def check(domain: str, task: str) -> None:
-    """Raises ValueError naming the known domains or tasks when (domain, task) does not exist."""
+    """Raises TaskError naming the known domains or tasks when (domain, task) does not exist."""
     if domain not in DOMAINS:
-        raise ValueError(f"unknown domain {domain!r}; known: {', '.join(DOMAINS)}")
+        raise TaskError(f"unknown domain {domain!r}; known: {', '.join(DOMAINS)}")
     if task not in DOMAINS[domain].variants:
         known = ", ".join(DOMAINS[domain].variants)
-        raise ValueError(f"unknown task '{domain}/{task}'; known: {known}")
+        raise TaskError(f"unknown task '{domain}/{task}'; known: {known}")
 
 
 def variant(domain: str, task: str) -> Variant:
@@ -82,7 +84,8 @@ def load(
     """Returns the dm_control environment of a task, e.g. load("ship_landing", "vertical").
 
     task_kwargs go to the task factory (`random` seeds it); environment_kwargs to
-    dm_control's Environment (`time_limit`, ...). Unknown names raise ValueError.
+    dm_control's Environment (`time_limit`, ...). Unknown names and bad values raise TaskError
+    (a ValueError).
     """
     check(domain, task)
     return DOMAINS[domain].suite[task](environment_kwargs=environment_kwargs, **(task_kwargs or {}))
@@ -97,12 +100,13 @@ def fingerprint(domain: str, task: str) -> str:
     try:
         return rollout_fingerprint(env)
     finally:
-        env.physics.free()
+        env.close()
 
 
 __all__ = [
     "ALL_TASKS",
     "DOMAINS",
+    "TaskError",
     "baseline",
     "check",
     "fingerprint",

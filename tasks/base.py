@@ -27,6 +27,8 @@ import abc
 import collections
 import dataclasses
 import inspect
+import math
+import numbers
 from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
 
@@ -56,14 +58,81 @@ REASONS = (
 SUCCESS_REASONS = frozenset({"landed", "caught"})
 REASON_INDEX = {reason: index for index, reason in enumerate(REASONS)}
 _TIME_TOLERANCE = 1e-9  # (s) an episode at its time limit within this has reached it
+# MuJoCo's warnings that it reset a world whose state had blown up (NaN, inf or beyond 1e10).
+UNSTABLE = np.array(
+    [
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+        int(mujoco.mjtWarning.mjWARN_BADCTRL),
+    ]
+)
 
 
 # -- Task keyword arguments, declared once as Config fields. ---------------------------------
 
 
-def option(default: Any, doc: str) -> Any:
-    """Declares a task keyword argument: a Config field users set, with its one-line doc."""
-    return dataclasses.field(default=default, metadata={"doc": doc, "kwarg": True})
+class TaskError(ValueError):
+    """A task that cannot be built or stepped as asked: unknown name, bad kwarg, bad action."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Values:
+    """The values a task kwarg takes: a kind (bool, int, float, str) with bounds or choices.
+
+    `choices` lists the allowed strings, or values allowed besides the kind's ("dnv" beside a
+    number); `nullable` allows None. kind None: the Config checks the field itself.
+    """
+
+    kind: type | None
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[Any, ...] = ()
+    nullable: bool = False
+
+    def check(self, name: str, value: Any) -> Any:
+        """Returns the value as stored (a plain bool, int or float), or raises TaskError."""
+        if value is None and self.nullable:
+            return None
+        if isinstance(value, str) or self.kind is str:
+            if value in self.choices:
+                return value
+            raise TaskError(f"{name} must be {self.describe()}, got {value!r}")
+        if self.kind is bool:
+            if isinstance(value, bool | np.bool_):
+                return bool(value)
+            raise TaskError(f"{name} must be true or false, got {value!r}")
+        integral = isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_)
+        real = isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+        fits = integral if self.kind is int else real and math.isfinite(value)
+        if not fits or not (self.low is None or value >= self.low):
+            raise TaskError(f"{name} must be {self.describe()}, got {value!r}")
+        if not (self.high is None or value <= self.high):
+            raise TaskError(f"{name} must be {self.describe()}, got {value!r}")
+        return int(value) if self.kind is int else float(value)
+
+    def describe(self) -> str:
+        """Returns the values in words, e.g. "a number within [0, 1] or null"."""
+        if self.kind is str:
+            text = "one of " + ", ".join(map(str, self.choices))
+        elif self.kind is bool:
+            text = "true or false"
+        else:
+            text = "an integer" if self.kind is int else "a number"
+            if self.low is not None and self.high is not None:
+                text += f" within [{self.low:g}, {self.high:g}]"
+            elif self.low is not None:
+                text += f" >= {self.low:g}"
+            if self.choices:
+                text += " or " + " or ".join(repr(c) for c in self.choices)
+        return text + (" or null" if self.nullable else "")
+
+
+def option(default: Any, doc: str, values: Values) -> Any:
+    """Declares a task keyword argument: a Config field users set, its doc and its values."""
+    return dataclasses.field(
+        default=default, metadata={"doc": doc, "kwarg": True, "values": values}
+    )
 
 
 def setting(default: Any, doc: str) -> Any:
@@ -71,12 +140,17 @@ def setting(default: Any, doc: str) -> Any:
     return dataclasses.field(default=default, metadata={"doc": doc, "kwarg": False})
 
 
-def check_number(name: str, value: Any, low: float, high: float) -> None:
-    """Raises ValueError unless value is a real number (not a bool) within [low, high]."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    if not low <= value <= high:
-        raise ValueError(f"{name} must be within [{low:g}, {high:g}], got {value!r}")
+def check_options(config: Any) -> None:
+    """Checks (and stores as plain bools, ints, floats) every kwarg of a frozen Config.
+
+    Called first in each Config's __post_init__; the Config checks what its fields' Values
+    leave to it (kind None) and how fields constrain each other.
+    """
+    for field in dataclasses.fields(config):
+        values = field.metadata.get("values")
+        if values is not None and values.kind is not None:
+            stored = values.check(field.name, getattr(config, field.name))
+            object.__setattr__(config, field.name, stored)
 
 
 # -- Arrays over N worlds. --------------------------------------------------------------------
@@ -107,7 +181,8 @@ class SimArrays:
     count (N,); `model_field(name)` an MjModel field with per-world values (N, ...), written in
     place; `world(i)` world i's (MjModel, MjData) to render it or pass it to any mj_ function,
     valid until the next call; `renderer(height, width)` the runner's mjland.render.Renderer of
-    that size over the model `world` returns, which the runner owns and closes.
+    that size over the model `world` returns, which the runner owns and closes; `unstable()`
+    each world's count of MuJoCo's instability warnings (UNSTABLE) so far (N,).
     """
 
     def __init__(
@@ -125,12 +200,13 @@ class SimArrays:
         model_field: Callable[[str], np.ndarray],
         world: Callable[[int], tuple[Any, Any]],
         renderer: Callable[[int, int], Renderer],
+        unstable: Callable[[], np.ndarray],
     ) -> None:
         self.qpos, self.qvel, self.act, self.ctrl = qpos, qvel, act, ctrl
         self.sensordata, self.wind = sensordata, wind
         self.mocap_pos, self.mocap_quat = mocap_pos, mocap_quat
         self.time, self.ncon, self.model_field = time, ncon, model_field
-        self.world, self.renderer = world, renderer
+        self.world, self.renderer, self.unstable = world, renderer, unstable
 
 
 class Worlds(abc.ABC):
@@ -156,6 +232,9 @@ class Worlds(abc.ABC):
         self.values = {
             name: np.full(num_worlds, np.nan) for name in (*self.metric_names, *self.context_names)
         }
+        # Worlds whose episode ended in "physics_diverged" (a non-finite action, or a state
+        # MuJoCo had to reset): they step no more, observe zeros and earn 0 until their reset.
+        self.diverged = np.zeros(num_worlds, dtype=bool)
 
     # -- The contract. ----------------------------------------------------------------------
 
@@ -171,7 +250,7 @@ class Worlds(abc.ABC):
     def before_control_step(self, sim: SimArrays, action: np.ndarray) -> None:
         """Turns every world's action into the commands it holds for the control step.
 
-        Raises ValueError naming the action spec when an action does not fit it.
+        Actions arrive checked against the action contract (check_actions).
         """
 
     @abc.abstractmethod
@@ -236,8 +315,32 @@ class Worlds(abc.ABC):
     def clear(self, ids: np.ndarray) -> None:
         """Forgets the outcome of worlds `ids` (their episodes start again)."""
         self.reason[ids] = REASON_INDEX["running"]
+        self.diverged[ids] = False
         for values in self.values.values():
             values[ids] = np.nan
+
+    def diverge(self, mask: np.ndarray) -> None:
+        """Ends the running episodes of the worlds in `mask` (N,) as "physics_diverged"."""
+        ended = mask & self.running()
+        self.reason[ended] = REASON_INDEX["physics_diverged"]
+        self.diverged |= ended
+
+    def observations(self, sim: SimArrays, ids: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Returns the observation arrays of every world (or of `ids`) as a learner gets them.
+
+        A diverged world observes zeros: its state is meaningless, and no NaN reaches a learner.
+        """
+        arrays = self.observe(sim) if ids is None else self.observe_worlds(sim, ids)
+        diverged = self.diverged if ids is None else self.diverged[ids]
+        if diverged.any():
+            arrays = {
+                name: np.where(_rows(diverged, value), 0, value) for name, value in arrays.items()
+            }
+        return arrays
+
+    def rewards(self, sim: SimArrays) -> np.ndarray:
+        """Returns every world's reward (N,) as a learner gets it: 0 where it diverged."""
+        return np.where(self.diverged, 0.0, self.reward(sim))
 
     def running(self) -> np.ndarray:
         """Returns whether each world's episode is still running (N,)."""
@@ -253,6 +356,71 @@ class Worlds(abc.ABC):
         return {"success": reason in SUCCESS_REASONS, "reason": reason, **metrics}
 
 
+def _rows(mask: np.ndarray, value: np.ndarray) -> np.ndarray:
+    """Returns a world mask (N,) shaped to broadcast over a (N, ...) array."""
+    return mask.reshape(len(mask), *([1] * (value.ndim - 1)))
+
+
+def check_actions(spec: specs.Array, action: Any, num_worlds: int) -> tuple[np.ndarray, np.ndarray]:
+    """Returns (every world's action, which worlds' actions are not finite) for the domain.
+
+    The action contract of every task: one action per world, shaped as the spec. A discrete
+    spec takes integers 0 to num_values - 1; a bounded one takes (num_worlds, *shape) numbers,
+    clipped to the bounds as dm_control does. Non-finite values end that world's episode
+    ("physics_diverged") and are replaced by the spec's lowest value. Anything else raises
+    TaskError naming the expected action.
+    """
+    value = np.asarray(action)
+    if value.dtype == bool or value.dtype.kind not in "iuf":
+        raise TaskError(f"{_expected(spec)}, got {value.dtype} values {_shown(value, num_worlds)}")
+    if isinstance(spec, specs.DiscreteArray):
+        if value.size != num_worlds:
+            raise TaskError(f"{_expected(spec)}, got shape {_shape(value, num_worlds)}")
+        numbers = value.reshape(num_worlds).astype(np.float64)
+        bad = ~np.isfinite(numbers)
+        chosen = np.where(bad, 0.0, numbers)
+        if np.any(chosen != np.round(chosen)) or np.any((chosen < 0) | (chosen >= spec.num_values)):
+            raise TaskError(f"{_expected(spec)}, got {_shown(value, num_worlds)}")
+        return chosen.astype(np.int64), bad
+    shape = (num_worlds, *spec.shape)
+    if value.shape != shape and not (spec.shape == (1,) and value.shape == (num_worlds,)):
+        raise TaskError(f"{_expected(spec)}, got shape {_shape(value, num_worlds)}")
+    value = value.reshape(shape).astype(np.float64)
+    bad = ~np.isfinite(value).reshape(num_worlds, -1).all(axis=1)
+    value = np.where(_rows(bad, value), np.broadcast_to(spec.minimum, spec.shape), value)
+    return np.clip(value, spec.minimum, spec.maximum), bad
+
+
+def _expected(spec: specs.Array) -> str:
+    if isinstance(spec, specs.DiscreteArray):
+        return f"expected an integer action 0-{spec.num_values - 1} ({spec.name}) per world"
+    low, high = np.min(spec.minimum), np.max(spec.maximum)
+    names = spec.name.replace("\t", ", ")
+    return f"expected an action of shape {spec.shape} ({names}) in [{low:g}, {high:g}] per world"
+
+
+def _shape(value: np.ndarray, num_worlds: int) -> tuple[int, ...]:
+    return (
+        value.shape[1:] if num_worlds == 1 and value.ndim and value.shape[0] == 1 else value.shape
+    )
+
+
+def _shown(value: np.ndarray, num_worlds: int) -> Any:
+    flat = value.reshape(-1).tolist()
+    return flat[0] if num_worlds == 1 and len(flat) == 1 else flat
+
+
+def begin_control_step(worlds: Worlds, sim: SimArrays, action: Any) -> None:
+    """Checks every world's action against the action contract, then hands them to the domain.
+
+    Worlds whose action is not finite end as "physics_diverged" (check_actions).
+    """
+    actions, bad = check_actions(worlds.action_spec(), action, worlds.num_worlds)
+    if bad.any():
+        worlds.diverge(bad)
+    worlds.before_control_step(sim, actions)
+
+
 def physics_steps(
     worlds: Worlds,
     sim: SimArrays,
@@ -264,19 +432,26 @@ def physics_steps(
 
     `advance(ids)` is the engine's physics step of worlds `ids` (None: all), which calls
     `worlds.before_velocity_stage` where it computes velocity-dependent forces. Worlds the
-    domain froze (`stepping`) are left out; the loop stops once every world is frozen.
-    `after()` runs after each physics step (video frames from inside a long action).
+    domain froze (`stepping`) and diverged worlds are left out; the loop stops once every
+    world is. A world whose state MuJoCo had to reset (its instability warnings rose) ends as
+    "physics_diverged". `after()` runs after each physics step (video frames).
     """
+    warnings = sim.unstable()
     for _ in range(count):
         stepping = worlds.stepping()
+        live = ~worlds.diverged if stepping is None else stepping & ~worlds.diverged
         ids = None
-        if stepping is not None and not stepping.all():
-            if not stepping.any():
+        if not live.all():
+            if not live.any():
                 break  # every world is frozen: its episode ended inside this control step
-            ids = np.flatnonzero(stepping)
+            ids = np.flatnonzero(live)
         worlds.before_physics_step(sim)
         before, time_before = sim.sensordata.copy(), sim.time().copy()
         advance(ids)
+        now = sim.unstable()
+        if np.any(now > warnings):
+            worlds.diverge(now > warnings)
+        warnings = now
         worlds.after_physics_step(sim, before, time_before)
         if after is not None:
             after()
@@ -317,6 +492,7 @@ class WorldsPhysics(engine.Physics):
                 lambda name: getattr(self.model.ptr, name)[None],
                 lambda i: (self.model.ptr, self.data.ptr),
                 self.renderer,
+                lambda: np.array([sum(self.data.ptr.warning[i].number for i in UNSTABLE)]),
             )
         return self._sim
 
@@ -352,8 +528,8 @@ class WorldsPhysics(engine.Physics):
             worlds.before_velocity_stage(sim)  # the next step's fluid forces come from mj_step1
             mujoco.mj_step1(model, data)
 
-        with self.check_invalid_state():
-            physics_steps(worlds, sim, advance, nstep, self._frame_call())
+        # No check_invalid_state: a blown-up world is an episode ending, not an exception.
+        physics_steps(worlds, sim, advance, nstep, self._frame_call())
 
     def _frame_call(self) -> Callable[[], None] | None:
         if self._frame_hook is None:
@@ -426,7 +602,7 @@ class WorldsTask(suite_base.Task):
         self._steps = 0
 
     def before_step(self, action: Any, physics: WorldsPhysics) -> None:
-        self.worlds.before_control_step(physics.sim(), np.asarray(action)[None])
+        begin_control_step(self.worlds, physics.sim(), np.asarray(action)[None])
 
     def after_step(self, physics: WorldsPhysics) -> None:
         self.worlds.after_control_step(physics.sim())
@@ -442,10 +618,10 @@ class WorldsTask(suite_base.Task):
         return collections.OrderedDict(declared)
 
     def get_observation(self, physics: WorldsPhysics) -> collections.OrderedDict:
-        return fresh_observation(self._attach(physics).observe(physics.sim()))
+        return fresh_observation(self._attach(physics).observations(physics.sim()))
 
     def get_reward(self, physics: WorldsPhysics) -> float:
-        return float(self.worlds.reward(physics.sim())[0])
+        return float(self.worlds.rewards(physics.sim())[0])
 
     def get_termination(self, physics: WorldsPhysics) -> float | None:
         return 0.0 if self.worlds is not None and not self.worlds.running()[0] else None
@@ -492,6 +668,16 @@ class Environment(control.Environment):
         ):
             return time_step._replace(discount=0.0)
         return time_step
+
+    def close(self) -> None:
+        """Frees the physics with its renderers (GL contexts); closing again does nothing.
+
+        dm_env's close is a no-op and dm_control's Environment does not override it, so the
+        renderers of an image task would otherwise live until the garbage collector met them.
+        """
+        if not getattr(self, "_closed", False):
+            self._closed = True
+            self.physics.free()
 
 
 # -- Declarations. ------------------------------------------------------------------------------
@@ -559,15 +745,44 @@ class Domain:
         random: Any,
         environment_kwargs: Mapping[str, Any] | None,
     ) -> control.Environment:
-        """Returns the dm_control environment of a variant with a config."""
+        """Returns the dm_control environment of a variant with a config.
+
+        environment_kwargs: `time_limit` (s, > 0, inf for none) and `control_timestep` (s, a
+        whole multiple of the physics step); anything else raises TaskError.
+        """
         model = mujoco.MjModel.__copy__(self.compile_model(config))
+        kwargs = _environment_kwargs(
+            {"time_limit": self.time_limit, "control_timestep": self.control_timestep},
+            environment_kwargs,
+            model.opt.timestep,
+        )
         physics = self.physics.from_model(wrapper.MjModel(model))
         task = self.task(self, variant, config, random=random)
-        kwargs = {"time_limit": self.time_limit, "control_timestep": self.control_timestep}
-        kwargs.update(environment_kwargs or {})
-        task._time_limit = float(kwargs["time_limit"])  # set once, before any episode
-        task._control_timestep = float(kwargs["control_timestep"])
+        task._time_limit = kwargs["time_limit"]  # set once, before any episode
+        task._control_timestep = kwargs["control_timestep"]
         return Environment(physics, task, **kwargs)
+
+
+def _environment_kwargs(
+    defaults: dict[str, float], given: Mapping[str, Any] | None, physics_timestep: float
+) -> dict[str, float]:
+    """Returns checked dm_control Environment kwargs: the task's defaults, then `given`."""
+    unknown = sorted(set(given or {}) - set(defaults))
+    if unknown:
+        raise TaskError(f"unknown environment kwarg {unknown[0]!r}; known: {', '.join(defaults)}")
+    kwargs = dict(defaults)
+    for name, value in (given or {}).items():
+        number = Values(float, low=0.0).check(name, value) if value != float("inf") else value
+        if not number > 0:
+            raise TaskError(f"{name} must be a number > 0 (s), got {value!r}")
+        kwargs[name] = float(number)
+    steps = kwargs["control_timestep"] / physics_timestep
+    if kwargs["control_timestep"] == float("inf") or abs(steps - round(steps)) > 1e-6:
+        raise TaskError(
+            f"control_timestep must be a whole multiple of the physics step "
+            f"({physics_timestep:g} s), got {kwargs['control_timestep']!r}"
+        )
+    return kwargs
 
 
 def _factory(domain: Domain, variant: Variant) -> Callable[..., control.Environment]:
@@ -581,7 +796,7 @@ def _factory(domain: Domain, variant: Variant) -> Callable[..., control.Environm
     ) -> control.Environment:
         unknown = sorted(set(kwargs) - set(fields))
         if unknown:
-            raise ValueError(
+            raise TaskError(
                 f"unknown task kwarg {unknown[0]!r} for {domain.name}/{variant.name}; "
                 f"known: {', '.join(fields)}"
             )

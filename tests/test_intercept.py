@@ -480,7 +480,7 @@ def test_video_frame_shows_three_panels(gl, task):
     [
         ({"target": "orbit"}, "hover, waypoints, evade"),
         ({"spawn": "random"}, "nominal, teleport"),
-        ({"obstacles": 11}, "0-10"),
+        ({"obstacles": 11}, r"\[0, 10\]"),
         ({"obstacles": 2.5}, "integer"),
         ({"miss_rate": 2.0}, "miss_rate"),
         ({"target_speed": -1.0}, "target_speed"),

@@ -69,8 +69,10 @@ class WorldBatch:
         environment_kwargs: Mapping[str, Any] | None = None,
         threads: int = 0,
     ) -> None:
+        if isinstance(num_worlds, bool) or not isinstance(num_worlds, int | np.integer):
+            raise base.TaskError(f"num_envs must be an integer >= 1, got {num_worlds!r}")
         if num_worlds < 1:
-            raise ValueError(f"num_envs must be >= 1, got {num_worlds}")
+            raise base.TaskError(f"num_envs must be >= 1, got {num_worlds}")
         kwargs = {**(task_kwargs or {}), "random": seed}
         # A dm_control env of the task supplies the compiled model, the specs and the limits.
         reference = tasks.load(domain, task, kwargs, environment_kwargs)
@@ -80,13 +82,14 @@ class WorldBatch:
         self.observation_spec = reference.observation_spec()
         self.action_spec = reference.action_spec()
         model = mujoco.MjModel.__copy__(reference.physics.model.ptr)
-        reference.physics.free()
+        reference.close()
         self.substeps = round(self.control_timestep / model.opt.timestep)
         # dm_control's own rule (steps >= time_limit / control_timestep, in floats).
         self.step_limit = self.task.time_limit / self.control_timestep
         self.batch = mujoco.batch.Batch(model, nsim=num_worlds, nthread=threads, persistent=True)
         self._disable_flags = self.batch.expand("opt.disableflags")
         time, ncon = self.batch.bind("time"), self.batch.bind("ncon")
+        warnings = self.batch.warning  # (N, mjNWARNING, 2): last info, count
         self._model_fields: dict[str, np.ndarray] = {}
         self._world: tuple[mujoco.MjModel, mujoco.MjData] | None = None
         self._renderers: dict[tuple[int, int], Renderer] = {}
@@ -104,10 +107,12 @@ class WorldBatch:
             self._model_field,
             self.world,
             self.renderer,
+            lambda: warnings[:, base.UNSTABLE, 1].sum(axis=1),
         )
         self.worlds = self.task.domain.worlds(self.task.config, model, num_worlds)
         self.outcome_names = (*self.worlds.metric_names, *self.worlds.context_names)
         self.steps = np.zeros(num_worlds, dtype=np.int64)
+        self._started = np.zeros(num_worlds, dtype=bool)  # worlds reset at least once
         # The last observation, and which worlds changed since (a step: all; a reset: its ids).
         self._observed: dict[str, np.ndarray] | None = None
         self._stale = np.ones(num_worlds, dtype=bool)
@@ -166,24 +171,31 @@ class WorldBatch:
         batch.forward(ids)
         self._disable_flags[ids] = self._disable_flags[ids].astype(int) & ~_ACTUATION
         self.steps[ids] = 0
+        self._started[ids] = True
         self._stale[ids] = True
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advances every world one control step; returns (reward, terminated, truncated) (N,)."""
         batch, sim, worlds = self.batch, self.sim, self.worlds
+        if not self._started.all():
+            missing = np.flatnonzero(~self._started).tolist()
+            raise RuntimeError(f"call reset() before step(): worlds {missing} have no episode yet")
 
         def advance(ids: np.ndarray | None) -> None:
             worlds.before_velocity_stage(sim)  # the batch's step computes the forces from here
-            batch.step(ids, nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
+            try:
+                batch.step(ids, nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
+            except mujoco.batch.SimulationError:  # a world MuJoCo could not step has diverged
+                worlds.diverge(batch.status != 0)
 
-        worlds.before_control_step(sim, actions)
+        base.begin_control_step(worlds, sim, actions)
         base.physics_steps(worlds, sim, advance, self.substeps)
         worlds.after_control_step(sim)
         self.steps += 1
         self._stale[:] = True
         terminated = ~worlds.running()
         truncated = (self.steps >= self.step_limit) & ~terminated
-        return worlds.reward(sim), terminated, truncated
+        return worlds.rewards(sim), terminated, truncated
 
     def observation(self) -> dict[str, np.ndarray]:
         """Returns every world's observation (fresh arrays: the batch's buffers get reused).
@@ -195,11 +207,11 @@ class WorldBatch:
         """
         stale = self._stale
         if self._observed is None or stale.all():
-            observed = self.worlds.observe(self.sim)
+            observed = self.worlds.observations(self.sim)
             self._observed = {name: np.array(value) for name, value in observed.items()}
         elif stale.any():
             ids = np.flatnonzero(stale)
-            for name, value in self.worlds.observe_worlds(self.sim, ids).items():
+            for name, value in self.worlds.observations(self.sim, ids).items():
                 self._observed[name][ids] = value
         stale[:] = False
         return {name: value.copy() for name, value in self._observed.items()}
@@ -236,7 +248,7 @@ class BatchedEnv(EnvBase):
     ) -> None:
         device = torch.device(device)
         if device.type == "cuda" and not torch.cuda.is_available():
-            raise ValueError("device='cuda' requested but torch sees no CUDA device")
+            raise base.TaskError("device='cuda' requested but torch sees no CUDA device")
         core = WorldBatch(domain, task, num_envs, seed, task_kwargs, environment_kwargs, threads)
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.core = core
@@ -313,6 +325,24 @@ class BatchedEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         values = tensordict.get("action").detach().cpu().numpy()
-        actions = values.argmax(axis=-1) if isinstance(self.action_spec, OneHot) else values
+        actions = _from_one_hot(values) if isinstance(self.action_spec, OneHot) else values
         reward, terminated, truncated = self.core.step(actions)
         return self._output(terminated, truncated, reward)
+
+
+def _from_one_hot(values: np.ndarray) -> np.ndarray:
+    """Returns the action index of each one-hot row (N, A); NaN where a row is not finite.
+
+    Raises TaskError for a row that is not one 1 among 0s (an all-zero row is no action).
+    """
+    values = np.asarray(values, dtype=np.float64)
+    finite = np.isfinite(values).all(axis=-1)
+    hot = np.where(finite[:, None], values, 0.0)
+    valid = np.all((hot == 0) | (hot == 1), axis=-1) & (hot.sum(axis=-1) == 1)
+    if not np.all(valid | ~finite):
+        rows = np.flatnonzero(~valid & finite).tolist()
+        raise base.TaskError(
+            f"one-hot actions must hold one 1 and {values.shape[-1] - 1} zeros per world; "
+            f"worlds {rows} do not"
+        )
+    return np.where(finite, hot.argmax(axis=-1), np.nan)

@@ -65,7 +65,7 @@ class MjlandEnv(gymnasium.Env):
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             modes = ", ".join(self.metadata["render_modes"])
-            raise ValueError(f"unknown render_mode {render_mode!r}; known: {modes}")
+            raise tasks.TaskError(f"unknown render_mode {render_mode!r}; known: {modes}")
         given = {"time_limit": time_limit, "control_timestep": control_timestep}
         environment_kwargs = {k: v for k, v in given.items() if v is not None}
         self._env = tasks.load(domain, task, task_kwargs, environment_kwargs)
@@ -121,9 +121,11 @@ class MjlandEnv(gymnasium.Env):
         return self._renderer.rgb(self._env.physics, self._camera)
 
     def close(self) -> None:
+        """Closes the render() renderer and the dm_control env (its physics and renderers)."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        self._env.close()
 
 
 class MjlandVectorEnv(gymnasium.vector.VectorEnv):

@@ -82,9 +82,9 @@ def make_torchrl(
     """
     tasks.check(domain, task)
     if num_envs < 1:
-        raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        raise tasks.TaskError(f"num_envs must be >= 1, got {num_envs}")
     if backend not in (None, "batch", "dm_control"):
-        raise ValueError(f"unknown backend {backend!r}; known: batch, dm_control")
+        raise tasks.TaskError(f"unknown backend {backend!r}; known: batch, dm_control")
     if backend == "batch" or (backend is None and num_envs > 1):
         return BatchedEnv(
             domain, task, num_envs, seed, task_kwargs, environment_kwargs, device=device

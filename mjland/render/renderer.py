@@ -192,6 +192,11 @@ class Renderer:
         self._renderer._gl_context.make_current()  # mujoco.Renderer exposes no GL query
         return " / ".join(GL.glGetString(name).decode() for name in (GL.GL_RENDERER, GL.GL_VERSION))
 
+    @property
+    def closed(self) -> bool:
+        """Whether close() has freed the GL context."""
+        return self._renderer is None
+
     def close(self) -> None:
         """Frees the GL context; calling it again is harmless."""
         if self._renderer is not None:

@@ -54,7 +54,8 @@ on the action that catches the target; -100 on a collision or a geofence exit.
 Gymnasium (`mjland/InterceptDepth-v0`, ...): actions are Discrete(5); depth becomes
 Box(0, 20, (H, W), float32) in metres, rgb Box(0, 255, (144, 256, 3), uint8), the other keys
 float Boxes. Each env's Physics owns its renderers (one per image size, created on first use)
-and closes them in `physics.free()`; only the images a task observes are rendered.
+and closes them in `physics.free()`, which `env.close()` calls; only the images a task observes
+are rendered.
 
 The package: `config` (shared constants and the Config whose fields are the task kwargs),
 `arena` (obstacles, geofence, target motion, episode draws), `flight` (held commands and the

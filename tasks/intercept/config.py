@@ -55,41 +55,44 @@ class Config:
         "depth", '"depth" (84x84 with the box), "wide" (256x144), "none" (scalars and rays)'
     )
     random_heading: bool = base.setting(False, "draw the pursuer's initial heading uniformly")
-    target: str = base.option("hover", '"hover" | "waypoints" | "evade" (flees within 6 m)')
-    spawn: str = base.option(
-        "nominal", '"nominal" (target ahead) | "teleport" (both anywhere: the paper\'s Model-7)'
+    target: str = base.option(
+        "hover",
+        '"hover" | "waypoints" | "evade" (flees within 6 m)',
+        base.Values(str, choices=TARGETS),
     )
-    obstacles: int = base.option(8, "how many of the arena's 10 obstacles stand (0-10)")
-    target_speed: float = base.option(1.0, "target speed in m/s (waypoints, evade)")
-    target_distance: float = base.option(8.0, "nominal spawn: the target this far ahead in m")
-    target_height: float = base.option(5.0, "nominal spawn: the target this far up in m")
-    miss_rate: float = base.option(0.0, "detector: chance a visible target is not detected")
-    box_jitter: float = base.option(0.0, "detector: box edge noise, a fraction of its size")
-    rgb: bool = base.option(False, "also observe the 256x144 colour image")
+    spawn: str = base.option(
+        "nominal",
+        '"nominal" (target ahead) | "teleport" (both anywhere: the paper\'s Model-7)',
+        base.Values(str, choices=SPAWNS),
+    )
+    obstacles: int = base.option(
+        8,
+        "how many of the arena's 10 obstacles stand",
+        base.Values(int, 0, len(OBSTACLE_BODIES)),
+    )
+    target_speed: float = base.option(
+        1.0, "target speed in m/s (waypoints, evade)", base.Values(float, 0.0, 3.0)
+    )
+    target_distance: float = base.option(
+        8.0, "nominal spawn: the target this far ahead in m", base.Values(float, 2.0, 20.0)
+    )
+    target_height: float = base.option(
+        5.0, "nominal spawn: the target this far up in m", base.Values(float, -1.0, 9.0)
+    )
+    miss_rate: float = base.option(
+        0.0, "detector: chance a visible target is not detected", base.Values(float, 0.0, 1.0)
+    )
+    box_jitter: float = base.option(
+        0.0, "detector: box edge noise, a fraction of its size", base.Values(float, 0.0, 1.0)
+    )
+    rgb: bool = base.option(False, "also observe the 256x144 colour image", base.Values(bool))
 
     def __post_init__(self) -> None:
+        base.check_options(self)
         if self.images not in IMAGES:
-            raise ValueError(f"unknown images {self.images!r}; known: {', '.join(IMAGES)}")
-        if self.target not in TARGETS:
-            raise ValueError(f"unknown target {self.target!r}; known: {', '.join(TARGETS)}")
-        if self.spawn not in SPAWNS:
-            raise ValueError(f"unknown spawn {self.spawn!r}; known: {', '.join(SPAWNS)}")
-        count = len(OBSTACLE_BODIES)
-        if isinstance(self.obstacles, bool) or not isinstance(self.obstacles, int):
-            raise ValueError(f"obstacles must be an integer 0-{count}, got {self.obstacles!r}")
-        if not 0 <= self.obstacles <= count:
-            raise ValueError(
-                f"obstacles must be 0-{count} (the arena's pool), got {self.obstacles}"
-            )
-        base.check_number("target_speed", self.target_speed, 0.0, 3.0)
-        base.check_number("target_distance", self.target_distance, 2.0, 20.0)
-        base.check_number("target_height", self.target_height, -1.0, 9.0)
-        base.check_number("miss_rate", self.miss_rate, 0.0, 1.0)
-        base.check_number("box_jitter", self.box_jitter, 0.0, 1.0)
+            raise base.TaskError(f"unknown images {self.images!r}; known: {', '.join(IMAGES)}")
         if self.target_speed == 0.0 and self.target != "hover":
-            raise ValueError(f"target={self.target!r} needs target_speed > 0")
-        if not isinstance(self.rgb, bool):
-            raise ValueError(f"rgb must be true or false, got {self.rgb!r}")
+            raise base.TaskError(f"target={self.target!r} needs target_speed > 0")
 
     @property
     def noise(self) -> DetectorNoise:

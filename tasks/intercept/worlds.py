@@ -230,20 +230,10 @@ class InterceptWorlds(base.Worlds):
         """Returns which worlds the next physics step advances: those no event has ended (N,)."""
         return self.event == _RUNNING
 
-    def before_control_step(self, sim: base.SimArrays, action: Any) -> None:
-        """Holds every world's action (N,) for the coming control step; sets target velocities.
-
-        Raises ValueError unless there is one action 0-4 per world.
-        """
-        value = np.asarray(action).reshape(-1)
-        actions = value.astype(np.int64) if value.size == self.num_worlds else None
-        if actions is None or np.any((actions < 0) | (actions >= len(ACTION_NAMES))):
-            raise ValueError(
-                f"action must be one integer 0-{len(ACTION_NAMES) - 1} "
-                f"({', '.join(ACTION_NAMES)}) per world, got {action!r}"
-            )
+    def before_control_step(self, sim: base.SimArrays, action: np.ndarray) -> None:
+        """Holds every world's action (N,) for the coming control step; sets target velocities."""
         reference = self.reference
-        velocity, turn_rate = flight.action_command(actions, reference.heading)
+        velocity, turn_rate = flight.action_command(action, reference.heading)
         reference.command_velocity, reference.command_turn_rate = velocity, turn_rate
         config, target = self.config, self.target_position
         if config.target == "waypoints":

@@ -34,16 +34,24 @@ REWARDS = ("shaped", "plain")
 CONTROLS = ("thrusters", "gimbal")
 
 
+_WIND = base.Values(float, -20.0, 20.0)  # (m/s) each component of the wind
+
+
 def _wind_pair(value: Any, planar: bool) -> tuple[float, float]:
     """Returns the horizontal wind (wx, wy) in m/s from a number (along x) or a pair."""
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        return (float(value), 0.0)
     pair = isinstance(value, Sequence) and not isinstance(value, str) and len(value) == 2
-    if pair and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
-        if planar and value[1] != 0:
-            raise ValueError(f"the planar tasks take wind along x only, got {value!r}")
-        return (float(value[0]), float(value[1]))
-    raise ValueError(f"wind must be a speed along x (m/s) or a pair [wx, wy], got {value!r}")
+    if not pair:
+        try:
+            return (_WIND.check("wind", value), 0.0)
+        except base.TaskError:
+            raise base.TaskError(
+                f"wind must be a speed along x (m/s) or a pair [wx, wy] within [-20, 20], "
+                f"got {value!r}"
+            ) from None
+    wx, wy = (_WIND.check("wind", v) for v in value)
+    if planar and wy != 0:
+        raise base.TaskError(f"the planar tasks take wind along x only, got {value!r}")
+    return (wx, wy)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,24 +62,33 @@ class Config:
         "gimbal", "thrusters: the paper's four actions; gimbal: throttle and nozzle angles"
     )
     planar: bool = base.setting(True, "x-z flight with pitch only (else a free body)")
-    reward: str = base.option("shaped", '"shaped" (the paper\'s Eq. 4) | "plain" (terminal only)')
-    init_noise: float = base.option(0.1, "start jitter, a fraction of each nominal value")
-    mass_scale: float = base.option(1.0, "multiplies the rocket's mass and inertia")
-    thrust_scale: float = base.option(1.0, "multiplies every thruster's force")
-    pad_speed: float = base.option(PAD_SPEED, "pad speed along its track in m/s")
+    reward: str = base.option(
+        "shaped",
+        '"shaped" (the paper\'s Eq. 4) | "plain" (terminal only)',
+        base.Values(str, choices=REWARDS),
+    )
+    init_noise: float = base.option(
+        0.1, "start jitter, a fraction of each nominal value", base.Values(float, 0.0, 1.0)
+    )
+    mass_scale: float = base.option(
+        1.0, "multiplies the rocket's mass and inertia", base.Values(float, 1e-3, 100.0)
+    )
+    thrust_scale: float = base.option(
+        1.0, "multiplies every thruster's force", base.Values(float, 0.0, 100.0)
+    )
+    pad_speed: float = base.option(
+        PAD_SPEED, "pad speed along its track in m/s", base.Values(float, 0.0, 5.0)
+    )
     wind: float | Sequence[float] = base.option(
-        0.0, "air speed along x in m/s (a pair [wx, wy] in 3-D); acts through the drag"
+        0.0,
+        "air speed along x in m/s (a pair [wx, wy] in 3-D); acts through the drag",
+        base.Values(None),
     )
 
     def __post_init__(self) -> None:
-        if self.reward not in REWARDS:
-            raise ValueError(f"unknown reward {self.reward!r}; known: {', '.join(REWARDS)}")
+        base.check_options(self)
         if self.control not in CONTROLS:
-            raise ValueError(f"unknown control {self.control!r}; known: {', '.join(CONTROLS)}")
-        base.check_number("init_noise", self.init_noise, 0.0, 1.0)
-        base.check_number("mass_scale", self.mass_scale, 1e-3, 100.0)
-        base.check_number("thrust_scale", self.thrust_scale, 0.0, 100.0)
-        base.check_number("pad_speed", self.pad_speed, 0.0, 5.0)
+            raise base.TaskError(f"unknown control {self.control!r}; known: {', '.join(CONTROLS)}")
         object.__setattr__(self, "wind", _wind_pair(self.wind, self.planar))
 
 

@@ -30,13 +30,35 @@ REWARDS = ("sparse", "distance", "scaled")
 class Config:
     """A ship-landing task: its settings (a variant's) and keyword arguments, validated once."""
 
-    sea_state: int | None = base.option(None, "WMO code 0-9, or None to draw 0-6 per episode")
-    hs: float | None = base.option(None, "significant wave height in m (overrides the code's)")
-    tp: float | None = base.option(None, "peak period in s (overrides the code's)")
-    gamma: float | str = base.option(3.3, 'JONSWAP peak shape (>= 1), or "dnv" for DNV\'s rule')
-    reward: str = base.option("distance", '"sparse" | "distance" | "scaled"')
-    wind: float | None = base.option(None, "mean wind in m/s; None draws 0-6 m/s per episode")
-    gusts: bool = base.option(True, "add Dryden gusts to the mean wind")
+    sea_state: int | None = base.option(
+        None,
+        "WMO code 0-9, or None to draw 0-6 per episode",
+        base.Values(int, 0, 9, nullable=True),
+    )
+    hs: float | None = base.option(
+        None,
+        "significant wave height in m (overrides the code's)",
+        base.Values(float, 0.0, 30.0, nullable=True),
+    )
+    tp: float | None = base.option(
+        None,
+        "peak period in s (overrides the code's)",
+        base.Values(float, 1.0, 40.0, nullable=True),
+    )
+    gamma: float | str = base.option(
+        3.3,
+        'JONSWAP peak shape (>= 1), or "dnv" for DNV\'s rule',
+        base.Values(float, 1.0, 20.0, choices=("dnv",)),
+    )
+    reward: str = base.option(
+        "distance", '"sparse" | "distance" | "scaled"', base.Values(str, choices=REWARDS)
+    )
+    wind: float | None = base.option(
+        None,
+        "mean wind in m/s; None draws 0-6 m/s per episode",
+        base.Values(float, 0.0, 30.0, nullable=True),
+    )
+    gusts: bool = base.option(True, "add Dryden gusts to the mean wind", base.Values(bool))
     deck_axes: tuple[float, float, float] = base.setting(
         (1.0, 0.0, 0.0), "heave, pitch, roll of the deck on (1) or off (0)"
     )
@@ -45,22 +67,7 @@ class Config:
     )
 
     def __post_init__(self) -> None:
-        for name in ("hs", "tp", "wind"):
-            value = getattr(self, name)
-            if value is not None and (
-                isinstance(value, bool) or not isinstance(value, int | float)
-            ):
-                raise ValueError(f"{name} must be a number or None, got {value!r}")
-        if self.reward not in REWARDS:
-            raise ValueError(f"unknown reward {self.reward!r}; known: {', '.join(REWARDS)}")
-        if self.sea_state is not None:
-            waves.draw_sea_state(np.random.RandomState(0), self.sea_state)  # validates the code
-        if not (isinstance(self.gamma, int | float) or self.gamma == "dnv"):
-            raise ValueError(f"gamma must be a number >= 1 or 'dnv', got {self.gamma!r}")
-        if self.wind is not None and self.wind < 0:
-            raise ValueError(f"wind is a mean speed in m/s and must be >= 0, got {self.wind}")
-        if not isinstance(self.gusts, bool):
-            raise ValueError(f"gusts must be true or false, got {self.gusts!r}")
+        base.check_options(self)
 
 
 @dataclasses.dataclass(frozen=True)
