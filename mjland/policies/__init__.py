@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import os
+import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, Protocol
@@ -22,6 +23,7 @@ from mjland.policies.checkpoints import (
     PolicyError,
     load_checkpoint,
     pack_state,
+    read_metadata,
     save_checkpoint,
     unpack_state,
 )
@@ -71,8 +73,16 @@ class RandomPolicy:
         return self._random.uniform(spec.minimum, spec.maximum, size=spec.shape)
 
 
+class PolicyCodeError(RuntimeError):
+    """A user's policy (module:callable) raised: the error is in that code, not in mjland's."""
+
+
 class FunctionPolicy:
-    """A user's function from an observation dict to an action (`module:callable`)."""
+    """A user's function from an observation dict to an action (`module:callable`).
+
+    An exception the function (or its `reset`) raises becomes a PolicyCodeError naming it,
+    with the original as its cause.
+    """
 
     def __init__(self, function: Callable[[Mapping[str, np.ndarray]], Any], name: str) -> None:
         self._function, self.name = function, name
@@ -80,18 +90,34 @@ class FunctionPolicy:
     def reset(self, env: Any, seed: int | None) -> None:
         reset = getattr(self._function, "reset", None)
         if callable(reset):
-            reset(env, seed)
+            self._guarded(reset, env, seed)
 
     def __call__(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
-        return np.asarray(self._function(observation))
+        return np.asarray(self._guarded(self._function, observation))
+
+    def _guarded(self, function: Callable[..., Any], *args: Any) -> Any:
+        try:
+            return function(*args)
+        except Exception as error:
+            raise PolicyCodeError(
+                f"the policy {self.name} raised {type(error).__name__}: {error}"
+            ) from error
 
 
 def _from_module(spec: str) -> Policy:
+    """Imports MODULE (running its code) and wraps its CALLABLE; the current folder is on the
+    import path, so a policy file beside the user's shell is found."""
     module_name, _, attribute = spec.partition(":")
+    if os.getcwd() not in sys.path:
+        sys.path.insert(0, os.getcwd())
     try:
         target = getattr(importlib.import_module(module_name), attribute)
     except (ImportError, AttributeError) as error:
         raise PolicyError(f"cannot import policy {spec!r}: {error}") from None
+    except Exception as error:
+        raise PolicyCodeError(
+            f"importing the policy module {module_name!r} raised {type(error).__name__}: {error}"
+        ) from error
     if isinstance(target, type):
         target = target()
     if not callable(target):
@@ -138,12 +164,14 @@ __all__ = [
     "Network",
     "NetworkPolicy",
     "Policy",
+    "PolicyCodeError",
     "PolicyError",
     "RandomPolicy",
     "build_mlp",
     "build_network",
     "load_checkpoint",
     "pack_state",
+    "read_metadata",
     "pretrained_path",
     "resolve",
     "save_checkpoint",

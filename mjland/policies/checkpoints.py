@@ -8,6 +8,7 @@ plus tensors.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from collections.abc import Mapping
@@ -22,37 +23,100 @@ from safetensors.torch import load_file, save_file
 from mjland.sim.files import atomic_path
 
 _METADATA_KEY = "mjland"
+_CHECKSUM_KEY = "mjland_sha256"  # of every tensor's name, dtype, shape and bytes
+_MAX_HEADER = 100 * 1024**2  # (bytes) safetensors' own limit on a header
 
 
 class PolicyError(ValueError):
     """A policy spec that cannot be resolved: unknown name, missing or corrupt file."""
 
 
+def checksum(tensors: Mapping[str, torch.Tensor]) -> str:
+    """Returns the SHA-256 of tensors: names, dtypes, shapes and bytes, in name order."""
+    digest = hashlib.sha256()
+    for name in sorted(tensors):
+        tensor = tensors[name].detach().cpu().contiguous()
+        digest.update(f"{name}|{tensor.dtype}|{list(tensor.shape)}|".encode())
+        digest.update(
+            tensor.reshape(-1).view(torch.uint8).numpy().tobytes() if tensor.numel() else b""
+        )
+    return digest.hexdigest()
+
+
 def save_checkpoint(path: str | os.PathLike, tensors: Mapping[str, Any], metadata: dict) -> Path:
-    """Writes tensors and JSON metadata to one safetensors file, atomically (see atomic_path)."""
+    """Writes tensors, their checksum and JSON metadata to one safetensors file, atomically.
+
+    The file appears whole or not at all (mjland.sim.files.atomic_path); a write that fails
+    (a full disk) raises WriteError naming the path, and leaves any earlier file in place.
+    """
     contiguous = {name: tensor.detach().cpu().contiguous() for name, tensor in tensors.items()}
-    metadata_text = json.dumps(metadata, sort_keys=True)
+    header = {
+        _METADATA_KEY: json.dumps(metadata, sort_keys=True),
+        _CHECKSUM_KEY: checksum(contiguous),
+    }
     with atomic_path(path) as temporary:
-        save_file(contiguous, temporary, metadata={_METADATA_KEY: metadata_text})
+        try:
+            save_file(contiguous, temporary, metadata=header)
+        except SafetensorError as error:  # safetensors reports its write errors as its own
+            raise OSError(str(error)) from None
     return Path(path)
 
 
 def load_checkpoint(path: str | os.PathLike) -> tuple[dict[str, Any], dict]:
-    """Returns (tensors, metadata) of a checkpoint; PolicyError when missing or corrupt."""
+    """Returns (tensors, metadata) of a checkpoint; PolicyError when missing or corrupt.
+
+    Corrupt: not a safetensors file, metadata that is not mjland's, or tensors whose
+    checksum differs from the one written with them (a flipped byte).
+    """
     path = Path(path)
     if not path.is_file():
         raise PolicyError(f"checkpoint not found: {path}")
     try:
-        with open(path, "rb") as handle:
-            header_size = int.from_bytes(handle.read(8), "little")
-            header = json.loads(handle.read(header_size))
-        metadata = json.loads(header["__metadata__"][_METADATA_KEY])
+        header = _header(path)
+        metadata = json.loads(header[_METADATA_KEY])
+        if not isinstance(metadata, dict):
+            raise ValueError(f"its metadata is a {type(metadata).__name__}, not a mapping")
         tensors = load_file(path)
-    except (SafetensorError, KeyError, ValueError, OSError, TypeError) as error:
+    except (SafetensorError, KeyError, ValueError, OSError, TypeError, MemoryError) as error:
         raise PolicyError(
             f"corrupt checkpoint {path}: not an mjland safetensors file ({error})"
         ) from None
+    if header.get(_CHECKSUM_KEY) != checksum(tensors):
+        raise PolicyError(
+            f"corrupt checkpoint {path}: its tensors do not match the checksum written with them"
+        )
     return tensors, metadata
+
+
+def read_metadata(path: str | os.PathLike) -> dict:
+    """Returns a checkpoint's metadata alone (its tensors are neither read nor checked)."""
+    path = Path(path)
+    try:
+        metadata = json.loads(_header(path)[_METADATA_KEY])
+    except (KeyError, ValueError, OSError, TypeError, MemoryError) as error:
+        raise PolicyError(
+            f"corrupt checkpoint {path}: not an mjland safetensors file ({error})"
+        ) from None
+    if not isinstance(metadata, dict):
+        raise PolicyError(f"corrupt checkpoint {path}: its metadata is not a mapping")
+    return metadata
+
+
+def _header(path: Path) -> dict[str, str]:
+    """Returns a safetensors file's __metadata__, checking the header's size first."""
+    size = path.stat().st_size
+    with open(path, "rb") as handle:
+        prefix = handle.read(8)
+        if len(prefix) < 8:
+            raise ValueError("shorter than a safetensors header")
+        header_size = int.from_bytes(prefix, "little")
+        if header_size > min(size - 8, _MAX_HEADER):
+            raise ValueError(f"its header claims {header_size} bytes of a {size}-byte file")
+        header = json.loads(handle.read(header_size))
+    metadata = header.get("__metadata__") if isinstance(header, dict) else None
+    if not isinstance(metadata, dict):
+        raise ValueError("no safetensors metadata")
+    return metadata
 
 
 def pack_state(tree: Any, prefix: str) -> tuple[Any, dict[str, Any]]:

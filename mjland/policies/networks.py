@@ -165,9 +165,10 @@ class NetworkPolicy:
         """
         self._calls, self._last = 0, None
         self._hold = 1
+        source = env if hasattr(env, "control_timestep") else env.unwrapped.dm_env  # Gymnasium
+        self._check_specs(source)
         if self.control_timestep is None:
             return
-        source = env if hasattr(env, "control_timestep") else env.unwrapped.dm_env  # Gymnasium
         env_timestep = float(source.control_timestep())
         ratio = self.control_timestep / env_timestep
         if ratio < 1.0 - 1e-6 or abs(ratio - round(ratio)) > 1e-6:
@@ -176,6 +177,33 @@ class NetworkPolicy:
                 f"multiple of this env's {env_timestep:g} s control step"
             )
         self._hold = round(ratio)
+
+    def _check_specs(self, env: Any) -> None:
+        """Raises PolicyError unless the network reads the env's observations and acts in its
+        action space (a checkpoint of another task, or of another version of it). Shapes and
+        action sizes are checked for a Network (build_network), which declares them."""
+        observed = env.observation_spec()
+        for key in self._keys:
+            if key not in observed:
+                raise PolicyError(f"{self.name} reads {key!r}, which this task does not observe")
+        if not isinstance(self._network, Network):
+            return
+        for key, shape, _ in self._network.inputs:
+            if list(observed[key].shape) != list(shape):
+                raise PolicyError(
+                    f"{self.name} reads {key!r} of shape {list(shape)}, this task observes "
+                    f"{list(observed[key].shape)}"
+                )
+        spec, outputs = env.action_spec(), self._network.spec["outputs"]
+        discrete = self._action["kind"] == "discrete"
+        if discrete != hasattr(spec, "num_values"):
+            kind = "discrete" if discrete else "continuous"
+            raise PolicyError(f"{self.name} gives {kind} actions, which this task does not take")
+        expected = spec.num_values if discrete else int(np.prod(spec.shape))
+        if outputs != expected:
+            raise PolicyError(
+                f"{self.name} gives {outputs} action values, this task takes {expected}"
+            )
 
     def values(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         """Returns the network's raw output for one observation."""
@@ -220,13 +248,28 @@ class CheckpointPolicy(NetworkPolicy):
             spec = metadata["policy"]
             keys = list(spec["observation_keys"])
             network = build_network(spec["network"])
+            _check_action(spec["action"], int(spec["network"]["outputs"]))
             weights = {
                 name.removeprefix("policy."): tensor
                 for name, tensor in tensors.items()
                 if name.startswith("policy.")
             }
             network.load_state_dict(weights)
-        except (KeyError, TypeError, ValueError, RuntimeError) as error:
+        except (KeyError, TypeError, ValueError, RuntimeError, AttributeError, IndexError) as error:
             raise PolicyError(f"corrupt checkpoint {path}: bad policy section ({error})") from None
         network.eval()
         super().__init__(network, keys, spec["action"], str(path), spec.get("control_timestep"))
+
+
+def _check_action(action: Any, outputs: int) -> None:
+    """Raises ValueError unless an action section is {"kind": "discrete"} or a continuous one
+    with `outputs` lower and upper bounds."""
+    kind = action.get("kind") if isinstance(action, Mapping) else None
+    if kind == "discrete":
+        return
+    if kind != "continuous":
+        raise ValueError(f"action kind {kind!r} is neither discrete nor continuous")
+    for bound in ("low", "high"):
+        values = action.get(bound)
+        if not isinstance(values, list) or len(values) != outputs:
+            raise ValueError(f"a continuous action needs {outputs} {bound} bounds, got {values!r}")

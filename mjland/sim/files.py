@@ -13,6 +13,12 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+TEMPORARY = ".tmp"  # marks a file being written: .<name>.<random>.tmp<suffix>
+
+
+class WriteError(OSError):
+    """A file mjland could not write (a full disk, no permission); the target is unchanged."""
+
 
 def _file_mode() -> int:
     # mkstemp creates files 0600; a finished file gets what open() would give it.
@@ -27,14 +33,17 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
 
     The temporary file keeps the target's suffix (writers that infer the format from it, such
     as imageio and matplotlib, still do) and is removed if the block fails. Parent folders are
-    created.
+    created. An OSError on the way (a full disk) becomes a WriteError naming the target.
     """
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    handle, name = tempfile.mkstemp(
-        dir=target.parent, prefix=f".{target.name}.", suffix=f".tmp{target.suffix}"
-    )
-    os.close(handle)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        handle, name = tempfile.mkstemp(
+            dir=target.parent, prefix=f".{target.name}.", suffix=f"{TEMPORARY}{target.suffix}"
+        )
+        os.close(handle)
+    except OSError as error:
+        raise WriteError(f"cannot write {target}: {error.strerror or error}") from error
     temporary = Path(name)
     try:
         yield temporary
@@ -42,8 +51,20 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
             os.fsync(written.fileno())
         os.chmod(temporary, _file_mode())
         os.replace(temporary, target)
+    except OSError as error:
+        if isinstance(error, WriteError):
+            raise
+        raise WriteError(f"cannot write {target}: {error.strerror or error}") from error
     finally:
         temporary.unlink(missing_ok=True)
+
+
+def remove_leftovers(folder: str | os.PathLike[str]) -> list[Path]:
+    """Removes the temporary files a killed writer left in a folder; returns what it removed."""
+    leftovers = [p for p in Path(folder).glob(f".*{TEMPORARY}*") if p.is_file()]
+    for path in leftovers:
+        path.unlink(missing_ok=True)
+    return leftovers
 
 
 def write_text(path: str | os.PathLike[str], text: str) -> Path:
