@@ -1,15 +1,20 @@
 """The `mjland` command: list tasks, evaluate policies, render videos, train.
 
-Bad input (unknown task, policy or kwarg, missing or corrupt file) prints one line on stderr
-and exits with status 2, without a traceback; a training run that cannot go on (a Ray worker
-died) prints one line and exits with status 1.
+Every argument is checked before any work starts. Bad input (unknown task, policy or kwarg, a
+value out of range, a missing or corrupt file, an output path of the wrong kind) prints one
+line on stderr and exits with status 2, without a traceback. A run that cannot go on (a file
+that cannot be written, a Ray worker that died, an exception raised by the user's own policy
+code) prints one line and exits with status 1. MJLAND_DEBUG=1 shows the traceback instead.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
+import signal
 import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -18,12 +23,32 @@ import yaml
 
 from mjland import evaluation, policies, render, tasks
 from mjland.envs.gymnasium_env import gym_id
-from mjland.policies import PolicyError
+from mjland.evaluation import EvaluationError
+from mjland.policies import PolicyCodeError, PolicyError
 from mjland.render import RenderBackendError
+from mjland.sim.files import WriteError
 from mjland.train import run as training
 from mjland.train.config import RecipeError, TrainingError
+from mjland.train.loop import Stopped
 
 _USAGE_ERROR = 2  # exit status for bad input
+_RUN_ERROR = 1  # exit status for a run that could not go on
+_BAD_INPUT = (
+    EvaluationError,
+    FileNotFoundError,
+    PolicyError,
+    RecipeError,
+    RenderBackendError,
+    tasks.TaskError,
+)
+_RUN_FAILED = (PolicyCodeError, TrainingError, WriteError)
+_EPILOG = """\
+exit status: 0 done, 1 the run could not go on (a write failed, a Ray worker died, the
+policy's own code raised), 2 bad input (one line on stderr, no traceback), 130 / 143 training
+stopped by Ctrl-C / SIGTERM after writing a checkpoint (continue it with --resume).
+MJLAND_DEBUG=1 shows the full traceback of any error.
+A module:callable policy imports MODULE, running its code, with the current folder on the
+import path."""
 
 
 class UsageError(Exception):
@@ -43,10 +68,49 @@ def _task_kwargs(pairs: Sequence[str]) -> dict[str, Any]:
         if not sep or not key:
             raise UsageError(f"--task-kwarg expects KEY=VALUE, got {pair!r}")
         try:
-            kwargs[key] = yaml.safe_load(value)
+            parsed = yaml.safe_load(value)
         except yaml.YAMLError:
             raise UsageError(f"--task-kwarg {key}: cannot parse value {value!r}") from None
+        kwargs[key] = _number(parsed)
     return kwargs
+
+
+def _number(value: Any) -> Any:
+    """YAML 1.1 reads 1e9 and 1e-4 (no dot) as strings; they are numbers to a user."""
+    if isinstance(value, str):
+        try:
+            return float(value) if value.strip().lower() not in ("nan", "inf", "-inf") else value
+        except ValueError:
+            return value
+    return value
+
+
+def _output(path: Path, option: str, suffixes: Sequence[str]) -> Path:
+    """Checks an output path before any work: its suffix, and that it can be written."""
+    if path.suffix.lower() not in suffixes:
+        kinds = " or ".join(s if s else "a folder" for s in suffixes)
+        raise UsageError(f"{option} {path}: expected {kinds}")
+    if path.suffix and path.is_dir():
+        raise UsageError(f"{option} {path} is a folder, not a file")
+    if not path.suffix and path.exists() and not path.is_dir():
+        raise UsageError(f"{option} {path} is an existing file, not a folder")
+    folder = path.parent if path.suffix else path
+    existing = next(p for p in (folder, *folder.parents) if p.exists())
+    if not existing.is_dir():
+        raise UsageError(f"{option} {path}: {existing} is a file, not a folder")
+    try:  # os.access says yes to root everywhere, /proc included: try a file
+        tempfile.TemporaryFile(dir=existing).close()
+    except OSError as error:
+        raise UsageError(
+            f"{option} {path}: cannot write in {existing} ({error.strerror})"
+        ) from None
+    return path
+
+
+def _positive(value: float, option: str) -> float:
+    if not (math.isfinite(value) and value > 0):
+        raise UsageError(f"{option} must be a positive finite number, got {value:g}")
+    return value
 
 
 def _cmd_tasks(args: argparse.Namespace) -> int:
@@ -68,6 +132,9 @@ def _cmd_tasks(args: argparse.Namespace) -> int:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
+    evaluation.check_arguments(args.episodes, args.seed)
+    if args.out:
+        _output(args.out, "--out", (".json", ""))
     report = evaluation.evaluate(
         args.task,
         args.policy,
@@ -85,6 +152,15 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
 def _cmd_render(args: argparse.Namespace) -> int:
     domain, name = tasks.split_name(args.task)
+    _output(args.out, "--out", (".mp4",))
+    if args.still:
+        _output(args.still, "--still", (".png",))
+    for option in ("fps", "far"):
+        _positive(getattr(args, option), f"--{option}")
+    for option in ("width", "height"):
+        if not 16 <= getattr(args, option) <= 4096:
+            raise UsageError(f"--{option} must be within [16, 4096], got {getattr(args, option)}")
+    evaluation.check_arguments(1, args.seed)
     policy = policies.resolve(args.policy, args.task)
     env = tasks.load(domain, name, {**_task_kwargs(args.task_kwarg), "random": args.seed})
     args.camera = args.camera or env.task.video_camera
@@ -101,6 +177,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
         fps = 1.0 / (per_frame * env.physics.timestep())
     task_frame = getattr(env.task, "video_frame", None)  # a task's own panels, for --depth
     renderer = render.Renderer(env.physics, args.height, args.width)
+    final: list[Any] = []
     try:
 
         def frame() -> Any:
@@ -126,17 +203,17 @@ def _cmd_render(args: argparse.Namespace) -> int:
                 yield from within_action
                 within_action.clear()
                 step += 1
-            last = frame()
+            final.append(frame())
             for _ in range(round(fps)):  # hold the final frame for a second
-                yield last
-            if args.still:
-                render.write_png(args.still, last)
+                yield final[0]
 
         path = render.write_video(args.out, frames(), fps)
+        outcome = env.task.outcome(env.physics)
     finally:
         renderer.close()
-    outcome = env.task.outcome(env.physics)
-    env.physics.free()
+        env.close()
+    if args.still:  # after the video, which a failure here leaves in place
+        render.write_png(args.still, final[0])
     print(f"wrote {path}  ({outcome['reason']})" + (f", still {args.still}" if args.still else ""))
     return 0
 
@@ -145,13 +222,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
     recipe, overrides = args.recipe, list(args.overrides)
     if recipe is not None and "=" in recipe:  # `mjland train --resume RUN key=value`
         recipe, overrides = None, [recipe, *overrides]
-    try:
-        summary = training.train(recipe, overrides, resume=args.resume, out=args.out)
-    except RecipeError as error:
-        raise UsageError(str(error)) from None
-    except TrainingError as error:
-        print(f"mjland: error: {error}", file=sys.stderr)
-        return 1
+    if args.resume is not None and args.out is not None:
+        raise UsageError("--out cannot be used with --resume: a run resumes in its own folder")
+    if args.out is not None:
+        _output(args.out, "--out", ("",))
+    summary = training.train(recipe, overrides, resume=args.resume, out=args.out)
     report = summary["eval"]
     print(
         f"{summary['run_dir']}: {summary['frames']} frames, {summary['frames_per_s']:.0f} "
@@ -164,7 +239,12 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """Returns the parser of the `mjland` command."""
-    parser = _Parser(prog="mjland", description="MuJoCo landing and interception tasks.")
+    parser = _Parser(
+        prog="mjland",
+        description="MuJoCo landing and interception tasks.",
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     commands.add_parser("tasks", help="list every task, its Gymnasium id and baseline")
@@ -217,30 +297,51 @@ def build_parser() -> argparse.ArgumentParser:
 _COMMANDS = {"tasks": _cmd_tasks, "eval": _cmd_eval, "render": _cmd_render, "train": _cmd_train}
 
 
-def _fail(message: str) -> int:
+def _fail(message: str, status: int) -> int:
     print(f"mjland: error: {message}", file=sys.stderr)
-    return _USAGE_ERROR
+    return status
+
+
+def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
+    """Parses argv; `train` takes its KEY=VALUE overrides before or after its options."""
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra and args.command == "train" and all("=" in e and not e.startswith("-") for e in extra):
+        args.overrides = [*args.overrides, *extra]
+    elif extra:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    return args
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs the command line; returns the exit status."""
     try:
-        args = build_parser().parse_args(argv)
+        args = _parse(argv)
         return _COMMANDS[args.command](args)
-    except (UsageError, PolicyError, RenderBackendError, FileNotFoundError) as error:
-        return _fail(str(error))
-    except (ValueError, TypeError) as error:
-        # Task factories and configs validate their arguments with these; MJLAND_DEBUG=1 shows
-        # the traceback when one comes from a bug instead.
-        if os.environ.get("MJLAND_DEBUG"):
-            raise
-        return _fail(str(error))
+    except Stopped as stop:  # training checkpointed before stopping
+        print(f"mjland: {stop}", file=sys.stderr)
+        return 128 + stop.signal
     except KeyboardInterrupt:
-        return 130
+        return 128 + signal.SIGINT
     except BrokenPipeError:
         # The reader went away (`mjland eval ... | head`): stop quietly, as Unix tools do.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except UsageError as error:
+        return _fail(str(error), _USAGE_ERROR)
+    except Exception as error:
+        if os.environ.get("MJLAND_DEBUG"):
+            raise
+        if isinstance(error, _BAD_INPUT):
+            return _fail(str(error), _USAGE_ERROR)
+        if isinstance(error, _RUN_FAILED):
+            return _fail(str(error), _RUN_ERROR)
+        kind = type(error).__name__
+        return _fail(
+            f"internal error, {kind}: {error} (MJLAND_DEBUG=1 shows the traceback; "
+            "please report it)",
+            _RUN_ERROR,
+        )
 
 
 if __name__ == "__main__":

@@ -1,6 +1,8 @@
 """Judging policies: the evaluation protocol and its reports."""
 
 from mjland.evaluation.protocol import (
+    EvaluationError,
+    check_arguments,
     evaluate,
     run_episode,
     summarize,
@@ -11,6 +13,8 @@ from mjland.evaluation.protocol import (
 from mjland.evaluation.report import format_table, plot_report, save_figure, write_report
 
 __all__ = [
+    "EvaluationError",
+    "check_arguments",
     "evaluate",
     "format_table",
     "plot_report",

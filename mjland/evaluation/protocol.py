@@ -27,6 +27,26 @@ _Z95 = 1.959963984540054  # (-) two-sided 95 % normal quantile
 _VERSIONED = ("mjland", "mujoco", "dm_control", "gymnasium", "torch", "torchrl", "tensordict")
 _UNITS = {"_mps": "m/s", "_deg": "deg", "_Ns": "N s", "_s": "s", "_m": "m"}
 _TRAJECTORY_EPISODES = 10  # (-) episodes whose trajectories a report plots
+_SEEDS = 2**32  # numpy's RandomState takes seeds 0 .. 2**32 - 1
+
+
+class EvaluationError(ValueError):
+    """Evaluation arguments that cannot give a report (checked before any episode runs)."""
+
+
+def check_arguments(episodes: Any, seed: Any) -> None:
+    """Raises EvaluationError unless episodes >= 1 and seeds seed .. seed + episodes - 1 are
+    all valid numpy seeds (0 .. 2**32 - 1)."""
+    for name, value, low in (("episodes", episodes, 1), ("seed", seed, 0)):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer):
+            raise EvaluationError(f"{name} must be an integer, got {value!r}")
+        if value < low:
+            raise EvaluationError(f"{name} must be >= {low}, got {value}")
+    if seed + episodes > _SEEDS:
+        raise EvaluationError(
+            f"seeds {seed} .. {seed + episodes - 1} run past numpy's last seed {_SEEDS - 1}: "
+            f"use seed <= {_SEEDS - episodes}"
+        )
 
 
 def wilson_interval(successes: int, trials: int, z: float = _Z95) -> tuple[float, float]:
@@ -113,11 +133,10 @@ def evaluate(
     the task's fingerprint. Episode i uses `random = seed + i`.
     """
     domain, name = tasks.split_name(task)
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    check_arguments(episodes, seed)
     kwargs = dict(task_kwargs or {})
     if "random" in kwargs:
-        raise ValueError("pass the evaluation seed as seed=, not task_kwargs['random']")
+        raise EvaluationError("pass the evaluation seed as seed=, not task_kwargs['random']")
     resolved = policies.resolve(policy, task) if isinstance(policy, str) else policy
     env = tasks.load(domain, name, kwargs, environment_kwargs)
     metric_names = env.task.metric_names
@@ -127,7 +146,7 @@ def evaluate(
         with one_torch_thread():
             per_episode, trajectories = _episodes(env, resolved, episodes, seed, task, progress)
     finally:
-        env.physics.free()
+        env.close()
     successes = sum(row["success"] for row in per_episode)
     metrics = {
         name: summarize([row.get(name) for row in per_episode], unit_of(name))
