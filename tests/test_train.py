@@ -154,7 +154,7 @@ def test_network_presets_are_the_rocket_papers_sizes(preset, sizes):
         ),
         (["train", "rocket_discrete_dqn", "network.hidden=V9"], "network.hidden must be"),
         (["train", "rocket_discrete_dqn", "collector.backend=mpi"], "one of local, ray"),
-        (["train", "rocket_discrete_dqn", "seed=7"], "seed must be >= 2**30"),
+        (["train", "rocket_discrete_dqn", "seed=7"], "seed must be >= 1073741824"),
         (["train", "rocket_discrete_dqn", "total_frames"], "KEY=VALUE"),
         (["train", "--resume", "no/such/run"], "cannot resume"),
         (["train"], "name a recipe"),
@@ -467,7 +467,7 @@ def test_prioritized_replay_updates_priorities_with_a_demonstration_bonus(tmp_pa
     expected = (td_error + demo.reshape(-1).float() + 1e-6) ** 0.6
     torch.testing.assert_close(after, expected, rtol=1e-4, atol=1e-5)
     # and the buffer round-trips through its pickle-free file
-    replay.save_buffer(buffer, tmp_path / "buffer.safetensors")
+    replay.save_buffer(buffer, tmp_path / "buffer.safetensors", 0)
     restored = replay.make_replay_buffer(cfg)
     replay.load_buffer(restored, tmp_path / "buffer.safetensors")
     torch.testing.assert_close(torch.as_tensor(restored.sampler._sum_tree[torch.arange(16)]), after)

@@ -4,6 +4,18 @@ Every file is one safetensors file written atomically and read without pickle
 (mjland.policies.checkpoints). `--resume RUN_DIR` brings back the networks and their targets,
 the optimizers, exploration annealing, RNG states, frame count and (when saved) the replay
 buffer.
+
+A kill may land between any two writes, so the buffer and the checkpoint, two files, are
+written in an order that leaves a matching pair whatever the moment:
+
+    buffer.next.safetensors (frames F) -> checkpoint.safetensors (F) -> rename the buffer
+    to buffer.safetensors -> policy.safetensors
+
+Each buffer file records the frames of its checkpoint. On resume, a buffer.next that matches
+the checkpoint (killed before the rename) becomes the buffer; one that does not (killed before
+the checkpoint) is dropped, and buffer.safetensors still matches the checkpoint before. So a
+resumed run's buffer holds exactly the transitions of the frames its checkpoint counts: none
+twice, none lost but the frames collected after the last checkpoint, which it collects again.
 """
 
 from __future__ import annotations
@@ -15,28 +27,39 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from torchrl.data import TensorDictReplayBuffer
 
 from mjland import policies, tasks
 from mjland.evaluation import versions
 from mjland.train import replay
-from mjland.train.config import Run, to_mapping
+from mjland.train.config import Run, TrainingError, to_mapping
+
+BUFFER = "buffer.safetensors"
+NEXT_BUFFER = "buffer.next.safetensors"  # written before its checkpoint, renamed after it
 
 
 def rng_states() -> dict[str, Any]:
-    """Returns the RNG states training draws from (torch, CUDA, Python)."""
-    states: dict[str, Any] = {"torch": torch.get_rng_state(), "python": random.getstate()}
+    """Returns the RNG states training draws from: torch, CUDA, Python and numpy's global one
+    (TorchRL's PrioritizedSampler draws from it)."""
+    states: dict[str, Any] = {
+        "torch": torch.get_rng_state(),
+        "python": random.getstate(),
+        "numpy": np.random.get_state(),  # noqa: NPY002
+    }
     if torch.cuda.is_available():
         states["cuda"] = torch.cuda.get_rng_state_all()
     return states
 
 
 def set_rng_states(states: Mapping[str, Any]) -> None:
-    """Restores RNG states saved by rng_states."""
+    """Restores RNG states saved by rng_states (numpy's when the checkpoint has it)."""
     torch.set_rng_state(states["torch"])
     version, internal, gauss = states["python"]
     random.setstate((version, tuple(internal), gauss))
+    if "numpy" in states:
+        np.random.set_state(tuple(states["numpy"]))  # noqa: NPY002 (TorchRL uses the global one)
     if "cuda" in states and torch.cuda.is_available():
         torch.cuda.set_rng_state_all(list(states["cuda"]))
 
@@ -124,8 +147,10 @@ def save_training(
         }
     )
     if run.cfg.replay_buffer.checkpoint:
-        replay.save_buffer(buffer, run.dir / "buffer.safetensors")
+        replay.save_buffer(buffer, run.dir / NEXT_BUFFER, frames)
     policies.save_checkpoint(run.dir / "checkpoint.safetensors", tensors, metadata)
+    if run.cfg.replay_buffer.checkpoint:
+        os.replace(run.dir / NEXT_BUFFER, run.dir / BUFFER)
     policy_tensors = {k: v for k, v in tensors.items() if k.startswith("policy.")}
     policy_only = run_metadata(run, frames)
     policy_only["policy"] = policy_section
@@ -181,7 +206,31 @@ def restore_training(
     for key, optimizer in optimizers.items():
         optimizer.load_state_dict(states[key])
     set_rng_states(policies.unpack_state(metadata["rng"], tensors))
-    path = run.dir / "buffer.safetensors"
-    if metadata.get("buffer_saved") and path.is_file():
+    path = matching_buffer(run.dir, int(metadata["frames"]))
+    if metadata.get("buffer_saved") and path is not None:
         replay.load_buffer(buffer, path)
     return metadata.get("extra", {})
+
+
+def matching_buffer(folder: Path, frames: int) -> Path | None:
+    """Returns the saved buffer that belongs to the checkpoint of `frames` (see the module
+    doc), after settling a write a kill interrupted; None when no buffer was saved.
+
+    TrainingError when the buffer on disk belongs to another checkpoint: the pair cannot
+    be trusted (copied over by hand?).
+    """
+    upcoming, current = folder / NEXT_BUFFER, folder / BUFFER
+    if upcoming.is_file():
+        if replay.buffer_frames(upcoming) == frames:
+            os.replace(upcoming, current)  # killed after the checkpoint, before the rename
+        else:
+            upcoming.unlink()  # killed before its checkpoint was written
+    if not current.is_file():
+        return None
+    saved = replay.buffer_frames(current)
+    if saved is not None and saved != frames:
+        raise TrainingError(
+            f"{current} holds the buffer of {saved} frames but the checkpoint is at {frames}: "
+            "remove it to resume with an empty buffer"
+        )
+    return current

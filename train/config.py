@@ -13,6 +13,7 @@ it expects; `section.key=value` overrides (values parsed as YAML) are checked th
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 import time
 import types
@@ -26,6 +27,9 @@ import yaml
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 TRAINING_SEED_MIN = 2**30  # (-) evaluation uses seeds from 0 up: training never meets them
+# (-) world, worker and demonstration seeds add up to 2**29 + a few thousand to it, and
+# numpy's seeds end at 2**32 - 1
+TRAINING_SEED_MAX = 3 * 2**30
 # The rocket paper's networks (hidden layers): V1 2x128, V2 2x256, V3 and V4 512-256-128.
 NETWORK_PRESETS = {
     "V1": [128, 128],
@@ -44,13 +48,53 @@ class TrainingError(RuntimeError):
     """Training cannot go on (a collector worker died, a run folder is not resumable)."""
 
 
-def doc(default: Any, text: str) -> Any:
-    """Declares a recipe field: its default (copied for lists and dicts) and one line of doc."""
-    if isinstance(default, list | dict):
-        return dataclasses.field(
-            default_factory=lambda: type(default)(default), metadata={"doc": text}
+@dataclasses.dataclass(frozen=True)
+class Range:
+    """The numbers a field takes: low <= x <= high, and x > above (None: no bound)."""
+
+    low: float | None = None
+    high: float | None = None
+    above: float | None = None
+
+    def holds(self, value: Any) -> bool:
+        """Whether a number (or every number of a list) lies in the range."""
+        if isinstance(value, list):
+            return all(self.holds(v) for v in value)
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            return True  # a preset name or null: its type was checked
+        return (
+            math.isfinite(value)
+            and (self.low is None or value >= self.low)
+            and (self.high is None or value <= self.high)
+            and (self.above is None or value > self.above)
         )
-    return dataclasses.field(default=default, metadata={"doc": text})
+
+    def __str__(self) -> str:
+        def number(x: float) -> str:
+            return str(int(x)) if float(x).is_integer() else f"{x:g}"
+
+        bounds = [f">= {number(self.low)}"] if self.low is not None else []
+        bounds += [f"> {number(self.above)}"] if self.above is not None else []
+        bounds += [f"<= {number(self.high)}"] if self.high is not None else []
+        return " and ".join(bounds) or "finite"
+
+
+_ANY = Range()
+
+
+def doc(
+    default: Any,
+    text: str,
+    low: float | None = None,
+    high: float | None = None,
+    above: float | None = None,
+) -> Any:
+    """Declares a recipe field: its default (copied for lists and dicts), one line of doc and
+    the range its numbers take (every element of a list): low <= x <= high, x > above."""
+    metadata = {"doc": text, "range": Range(low, high, above)}
+    if isinstance(default, list | dict):
+        return dataclasses.field(default_factory=lambda: type(default)(default), metadata=metadata)
+    return dataclasses.field(default=default, metadata=metadata)
 
 
 def section(factory: Any, text: str) -> Any:
@@ -66,12 +110,14 @@ class Env:
     """The task trained on and how many worlds collect it."""
 
     task: str = doc("", "DOMAIN/TASK")
-    num_envs: int = doc(16, "worlds per collector (one batched env)")
+    num_envs: int = doc(16, "worlds per collector (one batched env)", low=1)
     task_kwargs: dict = doc({}, "task keyword arguments (reward, sea_state, ...)")
     environment_kwargs: dict = doc(
         {}, "dm_control Environment arguments (time_limit, control_timestep)"
     )
-    reward_scale: float = doc(1.0, "factor on the rewards learned from (logs keep the task's)")
+    reward_scale: float = doc(
+        1.0, "factor on the rewards learned from (logs keep the task's)", above=0
+    )
 
 
 @dataclasses.dataclass
@@ -81,24 +127,24 @@ class Collector:
     backend: Literal["local", "ray"] = doc(
         "local", "local: one process; ray: TorchRL's RayCollector"
     )
-    num_workers: int = doc(1, "ray: collector actors, each owning a batched env")
+    num_workers: int = doc(1, "ray: collector actors, each owning a batched env", low=1)
     ray_address: str | None = doc(None, "ray: cluster address (auto, HOST:6379); null: local")
-    frames_per_batch: int = doc(256, "frames per collected batch (all worlds together)")
-    total_frames: int = doc(512000, "frames to train for")
-    init_random_frames: int = doc(5120, "uniform random actions before the policy acts")
-    timeout_s: float = doc(300.0, "ray: fail when no batch arrives for this long (s)")
+    frames_per_batch: int = doc(256, "frames per collected batch (all worlds together)", low=1)
+    total_frames: int = doc(512000, "frames to train for", low=1)
+    init_random_frames: int = doc(5120, "uniform random actions before the policy acts", low=0)
+    timeout_s: float = doc(300.0, "ray: fail when no batch arrives for this long (s)", above=0)
 
 
 @dataclasses.dataclass
 class ReplayBuffer:
     """TorchRL's TensorDictReplayBuffer on a LazyTensorStorage."""
 
-    size: int = doc(200000, "transitions kept (demonstrations included)")
-    batch_size: int = doc(128, "transitions per update")
+    size: int = doc(200000, "transitions kept (demonstrations included)", low=1)
+    batch_size: int = doc(128, "transitions per update", low=1)
     prioritized: bool = doc(False, "prioritized replay (Schaul et al. 2016)")
-    alpha: float = doc(0.6, "prioritized: priority exponent")
-    beta: float = doc(0.4, "prioritized: importance-sampling exponent")
-    priority_eps: float = doc(1e-6, "prioritized: added to |TD error|")
+    alpha: float = doc(0.6, "prioritized: priority exponent", low=0, high=1)
+    beta: float = doc(0.4, "prioritized: importance-sampling exponent", low=0, high=1)
+    priority_eps: float = doc(1e-6, "prioritized: added to |TD error|", above=0)
     checkpoint: bool = doc(True, "save the buffer with each checkpoint (else resume refills)")
 
 
@@ -108,16 +154,16 @@ class Logger:
 
     dir: str | None = doc(None, "run folder (default runs/<recipe>-<timestamp>)")
     tensorboard: bool = doc(True, "also log to TensorBoard when it is installed")
-    checkpoint_interval: int = doc(50000, "frames between checkpoints")
+    checkpoint_interval: int = doc(50000, "frames between checkpoints", low=1)
 
 
 @dataclasses.dataclass
 class Eval:
     """Evaluations during training (mjland.evaluate), on seeds no card reports."""
 
-    interval: int = doc(50000, "frames between evaluations (0: only at the end)")
-    episodes: int = doc(20, "episodes per evaluation")
-    seed: int = doc(0, "evaluation seed: episode i uses random = seed + i")
+    interval: int = doc(50000, "frames between evaluations (0: only at the end)", low=0)
+    episodes: int = doc(20, "episodes per evaluation", low=1)
+    seed: int = doc(0, "evaluation seed: episode i uses random = seed + i", low=0)
     task_kwargs: dict = doc({}, "task keyword arguments for evaluation")
 
 
@@ -126,7 +172,12 @@ class Recipe:
     """What every recipe holds; an algorithm's module subclasses it with its own sections."""
 
     algorithm: str = doc("", "which loop trains (ddpg, dqn)")
-    seed: int = doc(TRAINING_SEED_MIN, f"training seed, >= 2**30 ({TRAINING_SEED_MIN})")
+    seed: int = doc(
+        TRAINING_SEED_MIN,
+        f"training seed, within [2**30, 3 * 2**30] ({TRAINING_SEED_MIN}, {TRAINING_SEED_MAX})",
+        low=TRAINING_SEED_MIN,
+        high=TRAINING_SEED_MAX,
+    )
     device: Literal["cpu", "cuda", "auto"] = doc("auto", "where networks train")
     env: Env = section(Env, "the task and its worlds")
     collector: Collector = section(Collector, "collection")
@@ -179,11 +230,15 @@ def _coerce(hint: Any, value: Any) -> tuple[bool, Any]:
     return isinstance(value, hint), value
 
 
-def check_value(name: str, hint: Any, value: Any) -> Any:
-    """Returns the value as stored (ints to floats where a float is declared), or RecipeError."""
+def check_value(name: str, hint: Any, value: Any, bounds: Range = _ANY) -> Any:
+    """Returns the value as stored (ints to floats where a float is declared), or RecipeError
+    when its type or range is not the field's."""
     fits, coerced = _coerce(hint, value)
     if not fits:
         raise RecipeError(f"{name} must be {_describe(hint)}, got {value!r}")
+    if not bounds.holds(coerced):
+        each = " (each element)" if isinstance(coerced, list) else ""
+        raise RecipeError(f"{name} must be {bounds}{each}, got {value!r}")
     return coerced
 
 
@@ -220,7 +275,8 @@ def _merged(default: Any, data: Mapping[str, Any], prefix: str) -> Any:
         if dataclasses.is_dataclass(hints[name]):
             values[name] = _merged(getattr(default, name), value, f"{prefix}{name}.")
         else:
-            values[name] = check_value(f"{prefix}{name}", hints[name], value)
+            bounds = fields[name].metadata.get("range", _ANY)
+            values[name] = check_value(f"{prefix}{name}", hints[name], value, bounds)
     return dataclasses.replace(default, **values)
 
 

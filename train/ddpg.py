@@ -50,9 +50,11 @@ from mjland.train.config import (
 class Network:
     """The actor and critic MLPs."""
 
-    actor_hidden: list[int] | str = doc([256, 256], "actor hidden layer sizes (or a preset V1-V4)")
+    actor_hidden: list[int] | str = doc(
+        [256, 256], "actor hidden layer sizes (or a preset V1-V4)", low=1
+    )
     critic_hidden: list[int] | str = doc(
-        [256, 256], "critic hidden layer sizes (or a preset V1-V4)"
+        [256, 256], "critic hidden layer sizes (or a preset V1-V4)", low=1
     )
     activation: Literal["relu", "tanh", "elu"] = doc("relu", "hidden activation")
     input_scales: dict = doc({}, "factor per observation key, e.g. {relative_height: 0.07}")
@@ -63,18 +65,18 @@ class Exploration:
     """Noise added to the actor's actions, annealed over `annealing_frames`."""
 
     noise: Literal["ou", "gaussian"] = doc("gaussian", "exploration noise")
-    sigma: float = doc(0.1, "noise scale at the start (actions span [-1, 1])")
-    sigma_end: float = doc(0.02, "noise scale after annealing")
-    theta: float = doc(0.15, "OU mean reversion rate")
-    annealing_frames: int = doc(200000, "frames over which the noise anneals")
+    sigma: float = doc(0.1, "noise scale at the start (actions span [-1, 1])", low=0)
+    sigma_end: float = doc(0.02, "noise scale after annealing", low=0)
+    theta: float = doc(0.15, "OU mean reversion rate", low=0)
+    annealing_frames: int = doc(200000, "frames over which the noise anneals", low=0)
 
 
 @dataclasses.dataclass
 class Loss:
     """TorchRL's DDPGLoss and its soft target updates."""
 
-    gamma: float = doc(0.99, "discount")
-    tau: float = doc(0.005, "soft target update rate")
+    gamma: float = doc(0.99, "discount", low=0, high=1)
+    tau: float = doc(0.005, "soft target update rate", above=0, high=1)
     loss_function: Literal["l2", "smooth_l1"] = doc("l2", "critic loss")
 
 
@@ -82,8 +84,8 @@ class Loss:
 class Demonstrations:
     """DDPGfD: the baseline's episodes in the buffer, behaviour cloning on them."""
 
-    episodes: int = doc(0, "baseline episodes kept in the buffer for good (0: none)")
-    bc_weight: float = doc(0.0, "behaviour cloning on them (0: off)")
+    episodes: int = doc(0, "baseline episodes kept in the buffer for good (0: none)", low=0)
+    bc_weight: float = doc(0.0, "behaviour cloning on them (0: off)", low=0)
     q_filter: bool = doc(False, "clone only where the critic rates the demonstration higher")
 
 
@@ -91,11 +93,11 @@ class Demonstrations:
 class Optim:
     """Adam for the actor and the critic, and the updates per collected batch."""
 
-    actor_lr: float = doc(1e-4, "actor Adam learning rate")
-    critic_lr: float = doc(1e-3, "critic Adam learning rate")
-    weight_decay: float = doc(0.0, "Adam weight decay")
-    grad_clip: float = doc(1.0, "global gradient-norm clip per network (0: none)")
-    updates_per_batch: int = doc(64, "gradient steps per collected batch")
+    actor_lr: float = doc(1e-4, "actor Adam learning rate", above=0)
+    critic_lr: float = doc(1e-3, "critic Adam learning rate", above=0)
+    weight_decay: float = doc(0.0, "Adam weight decay", low=0)
+    grad_clip: float = doc(1.0, "global gradient-norm clip per network (0: none)", low=0)
+    updates_per_batch: int = doc(64, "gradient steps per collected batch", low=1)
 
 
 @dataclasses.dataclass
@@ -293,5 +295,5 @@ class Learner:
 def main(run: Run) -> dict[str, Any]:
     """Trains a DDPG run; returns its summary (frames, rates, last evaluation)."""
     loop.quiet_torchrl()
-    torch.manual_seed(run.cfg.seed)  # exploration, replay sampling, initial weights
+    loop.seed_everything(run.cfg.seed)
     return loop.train_off_policy(run, Learner(run))

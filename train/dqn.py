@@ -42,45 +42,49 @@ from mjland.train.config import Recipe, RecipeError, Run, doc, hidden_sizes, sec
 class Network:
     """The Q network: an MLP (with CNN torsos for images), optionally a dueling head."""
 
-    hidden: list[int] | str = doc("V4", "hidden layer sizes, or a preset V1-V4 (the rocket paper)")
+    hidden: list[int] | str = doc(
+        "V4", "hidden layer sizes, or a preset V1-V4 (the rocket paper)", low=1
+    )
     activation: Literal["relu", "tanh", "elu"] = doc("relu", "hidden activation")
     input_scales: dict = doc({}, "factor per observation key, e.g. {pad: [0.2, 1.0]}")
     dueling: bool = doc(False, "dueling head: Q = V + A - mean(A)")
-    cnn_channels: list[int] = doc([32, 64, 64], "images: channels of each convolution")
-    cnn_kernels: list[int] = doc([8, 4, 3], "images: kernel size of each convolution")
-    cnn_strides: list[int] = doc([4, 2, 1], "images: stride of each convolution")
+    cnn_channels: list[int] = doc([32, 64, 64], "images: channels of each convolution", low=1)
+    cnn_kernels: list[int] = doc([8, 4, 3], "images: kernel size of each convolution", low=1)
+    cnn_strides: list[int] = doc([4, 2, 1], "images: stride of each convolution", low=1)
 
 
 @dataclasses.dataclass
 class Exploration:
     """Epsilon-greedy, epsilon decaying linearly over `annealing_frames`."""
 
-    eps_start: float = doc(1.0, "epsilon-greedy: initial epsilon")
-    eps_end: float = doc(0.05, "epsilon-greedy: final epsilon")
-    annealing_frames: int = doc(250000, "frames over which epsilon decays linearly")
+    eps_start: float = doc(1.0, "epsilon-greedy: initial epsilon", low=0, high=1)
+    eps_end: float = doc(0.05, "epsilon-greedy: final epsilon", low=0, high=1)
+    annealing_frames: int = doc(250000, "frames over which epsilon decays linearly", low=0)
 
 
 @dataclasses.dataclass
 class Loss:
     """TorchRL's DQNLoss and its target network."""
 
-    gamma: float = doc(0.995, "discount")
+    gamma: float = doc(0.995, "discount", low=0, high=1)
     double: bool = doc(False, "Double DQN targets")
-    n_steps: int = doc(1, "n-step returns (1: plain TD(0); DQfD uses it for J_n)")
+    n_steps: int = doc(1, "n-step returns (1: plain TD(0); DQfD uses it for J_n)", low=1)
     loss_function: Literal["l2", "smooth_l1"] = doc("smooth_l1", "TD loss")
     target_update: Literal["soft", "hard"] = doc("soft", "target network update")
-    tau: float = doc(0.01, "soft update: target += tau (online - target) each update")
-    hard_update_interval: int = doc(1000, "hard update: updates between copies")
+    tau: float = doc(
+        0.01, "soft update: target += tau (online - target) each update", above=0, high=1
+    )
+    hard_update_interval: int = doc(1000, "hard update: updates between copies", low=1)
 
 
 @dataclasses.dataclass
 class Optim:
     """Adam and the updates per collected batch."""
 
-    lr: float = doc(2.5e-4, "Adam learning rate")
-    weight_decay: float = doc(0.0, "Adam weight decay")
-    grad_clip: float = doc(1.0, "global gradient-norm clip (0: none)")
-    updates_per_batch: int = doc(64, "gradient steps per collected batch")
+    lr: float = doc(2.5e-4, "Adam learning rate", above=0)
+    weight_decay: float = doc(0.0, "Adam weight decay", low=0)
+    grad_clip: float = doc(1.0, "global gradient-norm clip (0: none)", low=0)
+    updates_per_batch: int = doc(64, "gradient steps per collected batch", low=1)
 
 
 @dataclasses.dataclass
@@ -88,13 +92,13 @@ class DQfD:
     """Deep Q-learning from demonstrations (Hester et al. 2018)."""
 
     enabled: bool = doc(False, "DQfD: demonstrations, pre-training, large-margin loss")
-    demo_episodes: int = doc(20, "baseline episodes recorded as demonstrations")
-    pretrain_updates: int = doc(1000, "updates on demonstrations before collecting")
-    margin: float = doc(0.8, "large-margin l(a_E, a) for a != a_E")
-    lambda_nstep: float = doc(1.0, "weight of the n-step TD loss J_n")
-    lambda_margin: float = doc(1.0, "weight of the large-margin loss J_E")
-    lambda_l2: float = doc(1e-5, "weight of the L2 penalty on the network weights")
-    priority_bonus: float = doc(1.0, "priority added to demonstration transitions")
+    demo_episodes: int = doc(20, "baseline episodes recorded as demonstrations", low=0)
+    pretrain_updates: int = doc(1000, "updates on demonstrations before collecting", low=0)
+    margin: float = doc(0.8, "large-margin l(a_E, a) for a != a_E", low=0)
+    lambda_nstep: float = doc(1.0, "weight of the n-step TD loss J_n", low=0)
+    lambda_margin: float = doc(1.0, "weight of the large-margin loss J_E", low=0)
+    lambda_l2: float = doc(1e-5, "weight of the L2 penalty on the network weights", low=0)
+    priority_bonus: float = doc(1.0, "priority added to demonstration transitions", low=0)
 
 
 @dataclasses.dataclass
@@ -361,5 +365,5 @@ class Learner:
 def main(run: Run) -> dict[str, Any]:
     """Trains a run of the DQN family; returns its summary (frames, rates, last evaluation)."""
     loop.quiet_torchrl()
-    torch.manual_seed(run.cfg.seed)  # exploration, replay sampling, initial weights
+    loop.seed_everything(run.cfg.seed)
     return loop.train_off_policy(run, Learner(run))

@@ -34,7 +34,7 @@ def observation_specs(task: str) -> dict[str, Any]:
     """
     env = tasks.load(*tasks.split_name(task))
     specs = dict(env.observation_spec())
-    env.physics.free()
+    env.close()
     return specs
 
 
@@ -145,7 +145,7 @@ def record_baseline(
             terminated = next_step.last() and next_step.discount == 0.0
             rows["end"].append((next_step.last(), terminated))
             time_step = next_step
-        env.physics.free()
+        env.close()
         recorded.append(_episode(rows, keys, encode))
     return recorded
 

@@ -19,6 +19,7 @@ from torchrl.record.loggers import CSVLogger
 from tqdm import tqdm
 
 from mjland.evaluation import save_figure
+from mjland.sim.files import write_text
 from mjland.train.config import Run
 
 _RECENT_EPISODES = 100  # (episodes) the progress bar's success rate window
@@ -144,6 +145,29 @@ def read_history(folder: Path) -> dict[str, list[tuple[int, float]]]:
         rows = [line.split(",") for line in path.read_text().splitlines() if line]
         history[name] = [(int(float(step)), float(value)) for step, value in rows]
     return history
+
+
+def truncate_logs(folder: Path, frames: int) -> None:
+    """Drops the rows a run logged after `frames` (and a row a kill cut short) from its CSV
+    logs, so a resumed run's logs go on from its checkpoint without repeated steps."""
+    scalars = folder / "scalars"
+    for path in sorted(scalars.rglob("*.csv")) if scalars.is_dir() else []:
+        text = path.read_text()
+        kept = [line for line in text.splitlines(keepends=True) if _row_step(line, frames)]
+        if "".join(kept) != text:
+            write_text(path, "".join(kept))
+
+
+def _row_step(line: str, frames: int) -> bool:
+    """Whether a CSV log line is a whole row logged at or before `frames`."""
+    step, sep, value = line.rstrip("\n").partition(",")
+    if not line.endswith("\n") or not sep:
+        return False
+    try:
+        float(value)
+        return int(float(step)) <= frames
+    except ValueError:
+        return False
 
 
 RUN_PANELS = (

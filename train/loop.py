@@ -10,15 +10,20 @@ same for every algorithm:
         -> evaluate and keep the best (eval.interval) -> checkpoint (logger.checkpoint_interval)
     -> final evaluation -> checkpoint -> learning curve
 
-Ctrl-C checkpoints first, so `--resume` continues from where it stopped. The envs of a resumed
-run start fresh episodes seeded `seed + frames`, so it never replays an earlier episode.
+Ctrl-C (SIGINT) and SIGTERM (what `timeout`, `kill` and cluster schedulers send) checkpoint
+first, then raise Stopped, so `--resume` continues from where it stopped; a signal that comes
+while a batch is being stored waits for the batch to be whole. The envs of a resumed run start
+fresh episodes seeded `seed + frames`, so it never replays an earlier episode.
 """
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import logging
-from collections.abc import Mapping
+import signal
+import threading
+from collections.abc import Iterator, Mapping
 from typing import Any, Protocol
 
 import numpy as np
@@ -27,9 +32,10 @@ from tensordict import TensorDictBase
 
 from mjland import policies
 from mjland.evaluation import evaluate
+from mjland.sim.files import remove_leftovers
 from mjland.train import checkpoints, collect, replay
 from mjland.train.config import Run
-from mjland.train.logs import RunLogger
+from mjland.train.logs import RunLogger, truncate_logs
 
 
 class Learner(Protocol):
@@ -58,9 +64,65 @@ class Learner(Protocol):
         """Takes one gradient step on a sampled batch; returns the scalars to log."""
 
 
+class Stopped(KeyboardInterrupt):
+    """SIGINT or SIGTERM stopped a run after it checkpointed; `signal` is the signal's number."""
+
+    def __init__(self, message: str, signum: int) -> None:
+        super().__init__(message)
+        self.signal = signum
+
+
+class _StopSignals:
+    """Turns SIGINT and SIGTERM into Stopped while installed, holding a signal back while
+    `held()` (a batch being stored) and raising it at the end of the block.
+
+    Handlers can only be installed from the main thread; elsewhere the block runs as is.
+    """
+
+    _SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.pending: int | None = None
+        self._holding = False
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> _StopSignals:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = {s: signal.signal(s, self._handle) for s in self._SIGNALS}
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self._holding:
+            self.pending = signum
+            return
+        raise Stopped(signal.Signals(signum).name, signum)
+
+    @contextlib.contextmanager
+    def held(self) -> Iterator[None]:
+        """Holds a signal back until the end of the block."""
+        self._holding = True
+        try:
+            yield
+        finally:
+            self._holding = False
+        if self.pending is not None:
+            raise Stopped(signal.Signals(self.pending).name, self.pending)
+
+
 def quiet_torchrl() -> None:
     """Keeps TorchRL's INFO lines off stderr, where the progress bar lives."""
     logging.getLogger("torchrl").setLevel(logging.WARNING)
+
+
+def seed_everything(seed: int) -> None:
+    """Seeds what training draws from: torch (exploration, replay sampling, initial weights)
+    and numpy's global generator (TorchRL's PrioritizedSampler samples with it)."""
+    torch.manual_seed(seed)
+    np.random.seed(seed % 2**32)  # noqa: NPY002 (TorchRL samples with the global one)
 
 
 def due(frames: int, previous: int, interval: int) -> bool:
@@ -103,10 +165,12 @@ class _Trainer:
         self.run, self.learner = run, learner
         self.buffer = replay.make_replay_buffer(run.cfg.replay_buffer)
         self.extra: dict[str, Any] = {}
+        remove_leftovers(run.dir)  # the temporary files of writes a kill interrupted
         if run.resumed:
             self.extra = checkpoints.restore_training(
                 run, learner.modules, learner.optimizers, self.buffer
             )
+            truncate_logs(run.dir / "logs", run.frames)  # rows logged after the checkpoint
         self.logger = RunLogger(run, run.cfg.collector.total_frames)
         self.policy_section = checkpoints.policy_metadata(run, learner.network_spec, learner.action)
 
@@ -178,26 +242,37 @@ def train_off_policy(run: Run, learner: Learner) -> dict[str, Any]:
     evaluated_at = -1
     parts: dict[str, float] = {}
     logger.start()
+    stops = _StopSignals()
     try:
-        for batch in collect.batches(collector, cfg.collector.timeout_s):
-            previous, frames = frames, frames + batch.numel()
-            logger.log(logger.episodes(batch), frames)
-            buffer.extend(learner.transitions(batch))
-            exploration = learner.explored(batch.numel())
-            if frames >= warmup and len(buffer) >= cfg.replay_buffer.batch_size:
-                for _ in range(cfg.optim.updates_per_batch):
-                    parts = learner.update(buffer.sample(), buffer)
-                    logger.updates += 1
-                sync()
-            logger.log({**parts, **exploration}, frames)
-            if due(frames, previous, cfg.eval.interval):
-                report, evaluated_at = trainer.evaluate(frames), frames
-            if due(frames, previous, cfg.logger.checkpoint_interval):
-                trainer.checkpoint(frames)
-            logger.progress(frames, frames - previous, {"loss": parts.get("train/loss", np.nan)})
-    except KeyboardInterrupt:
-        trainer.checkpoint(frames)  # Ctrl-C keeps what was trained: --resume continues from here
-        raise
+        with stops:
+            for batch in collect.batches(collector, cfg.collector.timeout_s):
+                previous = frames
+                with stops.held():  # frames counts a batch once the buffer holds all of it
+                    buffer.extend(learner.transitions(batch))
+                    exploration = learner.explored(batch.numel())
+                    frames += batch.numel()
+                logger.log(logger.episodes(batch), frames)
+                if frames >= warmup and len(buffer) >= cfg.replay_buffer.batch_size:
+                    for _ in range(cfg.optim.updates_per_batch):
+                        parts = learner.update(buffer.sample(), buffer)
+                        logger.updates += 1
+                    sync()
+                logger.log({**parts, **exploration}, frames)
+                if due(frames, previous, cfg.eval.interval):
+                    report, evaluated_at = trainer.evaluate(frames), frames
+                if due(frames, previous, cfg.logger.checkpoint_interval):
+                    trainer.checkpoint(frames)
+                logger.progress(
+                    frames, frames - previous, {"loss": parts.get("train/loss", np.nan)}
+                )
+    except KeyboardInterrupt as interrupt:
+        trainer.checkpoint(frames)  # keep what was trained: --resume continues from here
+        signum = getattr(interrupt, "signal", signal.SIGINT)
+        raise Stopped(
+            f"stopped by {signal.Signals(signum).name} at {frames} frames, after a checkpoint: "
+            f"continue with `mjland train --resume {run.dir}`",
+            signum,
+        ) from None
     finally:
         collect.shutdown(collector)
     rates = logger.rates(frames)  # collection + updates, before the final evaluation

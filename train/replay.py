@@ -91,8 +91,9 @@ def update_priorities(
     buffer.update_priority(sample["index"], priority)
 
 
-def save_buffer(buffer: TensorDictReplayBuffer, path: Path) -> None:
-    """Writes the buffer's transitions, priorities and cursor to one safetensors file."""
+def save_buffer(buffer: TensorDictReplayBuffer, path: Path, frames: int) -> None:
+    """Writes the buffer's transitions, priorities and cursor to one safetensors file, with
+    the frame count of the checkpoint it belongs to."""
     length = len(buffer)
     tensors: dict[str, torch.Tensor] = {}
     if length:
@@ -101,6 +102,7 @@ def save_buffer(buffer: TensorDictReplayBuffer, path: Path) -> None:
             tensors[f"data/{key}"] = value
     writer = buffer.writer
     metadata: dict[str, Any] = {
+        "frames": int(frames),
         "length": length,
         "cursor": int(writer._cursor),
         "protected": int(writer.protected),
@@ -113,6 +115,11 @@ def save_buffer(buffer: TensorDictReplayBuffer, path: Path) -> None:
         maximum, where = sampler._max_priority
         metadata["max_priority"] = None if maximum is None else [float(maximum), int(where)]
     policies.save_checkpoint(path, tensors, metadata)
+
+
+def buffer_frames(path: Path) -> int | None:
+    """Returns the frame count a saved buffer belongs to (None: a file from before it was kept)."""
+    return policies.read_metadata(path).get("frames")
 
 
 def load_buffer(buffer: TensorDictReplayBuffer, path: Path) -> None:

@@ -27,13 +27,12 @@ from typing import Any
 import torch
 import yaml
 
-from mjland import policies, tasks
+from mjland import evaluation, policies, tasks
 from mjland.sim.files import write_text
 from mjland.train import ddpg, dqn
 from mjland.train.config import (
     CONFIG_DIR,
     NETWORK_PRESETS,
-    TRAINING_SEED_MIN,
     RecipeError,
     Run,
     apply_overrides,
@@ -61,12 +60,7 @@ def parse_recipe(data: Any, source: str) -> Any:
 
 
 def check(recipe: Any) -> Any:
-    """Returns the recipe after the checks no type expresses (seed range, task, presets)."""
-    if recipe.seed < TRAINING_SEED_MIN:
-        raise RecipeError(
-            f"seed must be >= 2**30 ({TRAINING_SEED_MIN}) so training never meets evaluation "
-            f"seeds, got {recipe.seed}"
-        )
+    """Returns the recipe after the checks that span fields (task, presets, seeds, layers)."""
     if not recipe.env.task:
         raise RecipeError("recipe lacks env.task (DOMAIN/TASK)")
     tasks.split_name(recipe.env.task)
@@ -78,6 +72,16 @@ def check(recipe: Any) -> Any:
                 f"network.{name} must be a list of layer sizes like [256, 256] or a preset "
                 f"{', '.join(NETWORK_PRESETS)}, got {value!r}"
             )
+    convolutions = [getattr(network, f"cnn_{n}", None) for n in ("channels", "kernels", "strides")]
+    if convolutions[0] is not None and len({len(c) for c in convolutions}) != 1:
+        raise RecipeError(
+            "network.cnn_channels, cnn_kernels and cnn_strides need one entry per convolution, "
+            f"got {', '.join(str(len(c)) for c in convolutions)}"
+        )
+    try:
+        evaluation.check_arguments(recipe.eval.episodes, recipe.eval.seed)
+    except evaluation.EvaluationError as error:
+        raise RecipeError(f"eval: {error}") from None
     return recipe
 
 
@@ -149,7 +153,7 @@ def start_run(
     env = tasks.load(
         *tasks.split_name(cfg.env.task), cfg.env.task_kwargs, cfg.env.environment_kwargs
     )
-    env.physics.free()  # built only to check the task and its kwargs
+    env.close()  # built only to check the task and its kwargs
     device = _device(cfg.device)
     folder.mkdir(parents=True, exist_ok=True)
     cfg.logger.dir = str(folder)
