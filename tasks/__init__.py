@@ -10,6 +10,7 @@ tasks` and the suite-wide tests. Each task's facts (baseline, kwargs, target) co
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib
 import inspect
@@ -19,7 +20,7 @@ from typing import Any
 
 from dm_control.rl import control
 
-from mjland.tasks.base import Domain, TaskError, Variant
+from mjland.tasks.base import Domain, TaskError, Values, Variant
 from mjland.tasks.fingerprint import rollout_fingerprint
 
 
@@ -70,6 +71,13 @@ def task_kwargs(domain: str, task: str) -> list[str]:
     return [name for name in params if name not in ("random", "environment_kwargs")]
 
 
+def kwarg_values(domain: str, task: str) -> dict[str, Values]:
+    """Returns the values each of a task's keyword arguments takes (mjland.tasks.base.Values)."""
+    names = task_kwargs(domain, task)
+    fields = dataclasses.fields(variant(domain, task).config)
+    return {field.name: field.metadata["values"] for field in fields if field.name in names}
+
+
 def baseline(domain: str, task: str) -> Any:
     """Returns a new instance of a task's classical baseline (a policy)."""
     return variant(domain, task).baseline()
@@ -107,9 +115,11 @@ __all__ = [
     "ALL_TASKS",
     "DOMAINS",
     "TaskError",
+    "Values",
     "baseline",
     "check",
     "fingerprint",
+    "kwarg_values",
     "load",
     "split_name",
     "task_kwargs",

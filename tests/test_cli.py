@@ -1,4 +1,4 @@
-"""The mjland command: readable output, and one clear line with exit status 2 on bad input."""
+"""The mjland command: readable output (bad input: tests/test_reliability.py)."""
 
 from __future__ import annotations
 
@@ -17,13 +17,6 @@ def _run(capsys, *argv):
     return status, captured.out, captured.err
 
 
-def _assert_one_line_error(status, err, expected):
-    assert status == 2
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert "Traceback" not in err and expected in lines[0]
-
-
 def test_tasks_lists_every_task_with_its_gymnasium_id(capsys):
     import mjland
 
@@ -32,37 +25,6 @@ def test_tasks_lists_every_task_with_its_gymnasium_id(capsys):
     for domain, task in mjland.ALL_TASKS:
         assert f"{domain}/{task}" in out
     assert "mjland/ShipLandingVertical-v0" in out
-
-
-@pytest.mark.parametrize(
-    "argv, expected",
-    [
-        (["eval", "ship_landing/vert"], "unknown task 'ship_landing/vert'; known: vertical"),
-        (["eval", "boat/vertical"], "unknown domain 'boat'"),
-        (["eval", "ship_landing/vertical", "--task-kwarg", "sea_state=12"], "sea"),
-        (["eval", "ship_landing/vertical", "--task-kwarg", "waves=3"], "unknown task kwarg"),
-        (["eval", "ship_landing/vertical", "--task-kwarg", "sea_state"], "KEY=VALUE"),
-        (["eval", "ship_landing/vertical", "--task-kwarg", "hs=tall"], "hs must be a number"),
-        (["eval", "ship_landing/vertical", "--policy", "greedy"], "unknown policy 'greedy'"),
-        (["eval", "ship_landing/vertical", "--policy", "no/such.safetensors"], "not found"),
-        (["eval", "rocket/gimbal_3d", "--policy", "pretrained"], "no pretrained policy"),
-        (["eval", "ship_landing/vertical", "--policy", "nosuchmodule:act"], "cannot import"),
-        (["eval", "ship_landing/vertical", "--episodes", "0"], "episodes must be >= 1"),
-        (["eval", "ship_landing/vertical", "--episodes", "many"], "invalid int value"),
-        (["render", "ship_landing/vertical", "--camera", "nose"], "unknown camera 'nose'"),
-        (["fly"], "invalid choice"),
-    ],
-)
-def test_bad_input_exits_2_with_one_line(capsys, argv, expected):
-    status, _, err = _run(capsys, *argv)
-    _assert_one_line_error(status, err, expected)
-
-
-def test_corrupt_policy_file_exits_2_with_one_line(capsys, tmp_path):
-    broken = tmp_path / "policy.safetensors"
-    broken.write_bytes(b"\x10\x00\x00\x00\x00\x00\x00\x00{not json at all}")
-    status, _, err = _run(capsys, "eval", "ship_landing/vertical", "--policy", str(broken))
-    _assert_one_line_error(status, err, "corrupt checkpoint")
 
 
 def test_eval_prints_success_interval_and_metrics_and_writes_report(capsys, tmp_path):

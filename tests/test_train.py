@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
+import shutil
 import time
 
 import numpy as np
@@ -136,32 +137,6 @@ def test_each_dqn_variant_recipe_is_the_dqn_recipe_with_its_one_switch():
 def test_network_presets_are_the_rocket_papers_sizes(preset, sizes):
     _, cfg = run.load_recipe("rocket_discrete_dqn", [f"network.hidden={preset}"])
     assert config.hidden_sizes(cfg.network.hidden) == sizes
-
-
-@pytest.mark.parametrize(
-    "argv, expected",
-    [
-        (["train", "rocket_discrete_dqm"], "unknown recipe 'rocket_discrete_dqm'; known:"),
-        (
-            ["train", "rocket_discrete_dqn", "optim.learning_rate=1"],
-            "unknown recipe key optim.learning_rate",
-        ),
-        (["train", "rocket_discrete_dqn", "optim.lr=fast"], "optim.lr must be a number"),
-        (["train", "rocket_discrete_dqn", "collector.total_frames=1.5"], "must be an integer"),
-        (
-            ["train", "rocket_discrete_dqn", "loss.double=maybe"],
-            "loss.double must be true or false",
-        ),
-        (["train", "rocket_discrete_dqn", "network.hidden=V9"], "network.hidden must be"),
-        (["train", "rocket_discrete_dqn", "collector.backend=mpi"], "one of local, ray"),
-        (["train", "rocket_discrete_dqn", "seed=7"], "seed must be >= 1073741824"),
-        (["train", "rocket_discrete_dqn", "total_frames"], "KEY=VALUE"),
-        (["train", "--resume", "no/such/run"], "cannot resume"),
-        (["train"], "name a recipe"),
-    ],
-)
-def test_bad_train_input_exits_2_with_one_line(capsys, argv, expected):
-    _one_line_error(capsys, argv, expected)
 
 
 # -- Every recipe, end to end. ---------------------------------------------------------------
@@ -311,6 +286,67 @@ def test_resume_continues_frames_optimizer_and_buffer(tmp_path, capsys):
     epsilon = _scalars(run_dir, "train/epsilon")
     assert [s for s, _ in epsilon] == sorted(s for s, _ in epsilon)  # one curve, in order
     assert epsilon[-1][1] < epsilon[0][1]
+
+
+def _restored(folder):
+    """A fresh learner and buffer of a run folder, restored from its checkpoint."""
+    resumed = run.start_run(None, ["collector.total_frames=1000000000"], resume=folder)
+    learner = run.ALGORITHMS[resumed.cfg.algorithm].Learner(resumed)
+    buffer = replay.make_replay_buffer(resumed.cfg.replay_buffer)
+    checkpoints.restore_training(resumed, learner.modules, learner.optimizers, buffer)
+    return resumed, learner, buffer
+
+
+def _updated(learner, buffer, updates):
+    for _ in range(updates):
+        learner.update(buffer.sample(), buffer)
+    return learner
+
+
+def _state(learner):
+    tensors = {f"{k}.{n}": v for k, m in learner.modules.items() for n, v in m.state_dict().items()}
+    packed, optim = policies.pack_state(
+        {k: o.state_dict() for k, o in learner.optimizers.items()}, "o"
+    )
+    return {**tensors, **optim}, packed
+
+
+@pytest.mark.parametrize("recipe", ["rocket_gimbal_ddpg", "rocket_discrete_per"])
+def test_updates_split_by_a_checkpoint_equal_updates_straight(recipe, tmp_path, capsys):
+    """K updates from a checkpoint == K/2, checkpoint, restore into new objects, K/2 (CPU).
+
+    Covers what a checkpoint must carry for this: networks and targets, optimizers, the torch
+    RNG (uniform sampling) and numpy's global one (TorchRL's PrioritizedSampler), the buffer
+    with its priorities. Collection is not part of it: a resumed run's worlds start fresh
+    episodes (seeded seed + frames) instead of continuing the ones cut off.
+    """
+    folder = tmp_path / "run"
+    assert cli.main(["train", recipe, *_tiny(recipe), "--out", str(folder)]) == 0
+    capsys.readouterr()
+    half = tmp_path / "half"
+    shutil.copytree(folder, half)
+    updates = 8
+    _, straight, buffer = _restored(folder)
+    _updated(straight, buffer, updates)
+    split_run, split, buffer = _restored(half)
+    _updated(split, buffer, updates // 2)
+    section = checkpoints.policy_metadata(split_run, split.network_spec, split.action)
+    checkpoints.save_training(
+        split_run,
+        split_run.frames,
+        split.modules,
+        split.optimizers,
+        (split.network, section),
+        buffer,
+    )
+    _, resumed, buffer = _restored(half)
+    _updated(resumed, buffer, updates - updates // 2)
+    (expected, expected_json), (got, got_json) = _state(straight), _state(resumed)
+    assert expected_json == got_json and sorted(expected) == sorted(got)
+    for name, value in expected.items():
+        assert torch.equal(value, got[name]), name
+    first, _ = _state(_restored(folder)[1])
+    assert any(not torch.equal(first[k], expected[k]) for k in first)  # the updates did change it
 
 
 def test_a_finished_run_folder_is_not_overwritten(tmp_path, capsys):
@@ -545,6 +581,35 @@ def test_a_killed_ray_worker_fails_training_with_a_clear_message(local_ray, two_
         for _ in range(1000):
             next(batches)
     assert time.monotonic() - started < 60.0
+
+
+def test_a_run_whose_ray_worker_died_fails_in_bounded_time_and_resumes(
+    local_ray, tmp_path, capsys, monkeypatch
+):
+    original = collect.batches
+
+    def batches_then_a_worker_dies(collector, timeout_s):
+        for count, batch in enumerate(original(collector, timeout_s)):
+            if count == 3:  # after the checkpoint at 128 frames
+                local_ray.kill(collector.remote_collectors[0])
+            yield batch
+
+    monkeypatch.setattr(collect, "batches", batches_then_a_worker_dies)
+    run_dir = tmp_path / "run"
+    recipe = ["rocket_discrete_dqn", *_tiny("rocket_discrete_dqn"), "collector.total_frames=384"]
+    ray_backend = ["collector.backend=ray", "collector.num_workers=2", "collector.timeout_s=60.0"]
+    started = time.monotonic()
+    status = cli.main(["train", *recipe, *ray_backend, "--out", str(run_dir)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 1 and "Ray collection failed: a worker " in err[-1]
+    assert time.monotonic() - started < 120.0
+    _, saved = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
+    assert 128 <= saved["frames"] < 384  # batches in flight may land after the kill
+    monkeypatch.setattr(collect, "batches", original)
+    assert cli.main(["train", "--resume", str(run_dir)]) == 0
+    _, finished = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
+    _, buffer = policies.load_checkpoint(run_dir / "buffer.safetensors")
+    assert finished["frames"] == buffer["length"] == 384
 
 
 def test_training_with_the_ray_backend_writes_an_evaluable_policy(local_ray, tmp_path, capsys):

@@ -92,9 +92,9 @@ def make_collector(
 def batches(collector: Any, timeout_s: float) -> Iterator[TensorDictBase]:
     """Yields a collector's batches; a dead or silent Ray worker becomes a TrainingError.
 
-    A Ray worker that dies fails the next batch; one that stops answering for `timeout_s` is
-    killed by a watchdog, which fails it the same way: training stops with a clear message
-    instead of hanging.
+    A Ray worker that dies fails the next batch (so does any error collecting from the
+    workers); one that stops answering for `timeout_s` is killed by a watchdog, which fails it
+    the same way: training stops with a clear message instead of hanging.
     """
     ray_backend = hasattr(collector, "remote_collectors")
     iterator = iter(collector)
@@ -117,13 +117,16 @@ def batches(collector: Any, timeout_s: float) -> Iterator[TensorDictBase]:
         except StopIteration:
             return
         except Exception as error:
-            if not ray_backend or not _is_ray_error(error):
+            # A dead worker shows as a RayError, or as an error of the weight transfer to
+            # the workers (a gloo RuntimeError, when the kill lands during a transfer).
+            if not ray_backend:
                 raise
-            why = (
-                f"no batch arrived for {timeout_s:g} s (collector.timeout_s)"
-                if stalled.is_set()
-                else f"a worker died ({type(error).__name__})"
-            )
+            if stalled.is_set():
+                why = f"no batch arrived for {timeout_s:g} s (collector.timeout_s)"
+            elif _is_ray_error(error):
+                why = f"a worker died ({type(error).__name__})"
+            else:
+                why = f"a worker failed ({type(error).__name__}: {_first_line(error)})"
             raise TrainingError(
                 f"Ray collection failed: {why}; training stopped. The last checkpoint can be "
                 "continued with --resume."
@@ -138,6 +141,11 @@ def _is_ray_error(error: BaseException) -> bool:
     import ray.exceptions  # the ray backend is running: Ray is installed
 
     return isinstance(error, ray.exceptions.RayError)
+
+
+def _first_line(error: BaseException, limit: int = 160) -> str:
+    line = (str(error).strip().splitlines() or [""])[0]
+    return line if len(line) <= limit else line[: limit - 3] + "..."
 
 
 def shutdown(collector: Any) -> None:

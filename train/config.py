@@ -308,7 +308,13 @@ def apply_overrides(recipe: Any, overrides: Sequence[str]) -> Any:
                 f"overrides are KEY=VALUE (e.g. collector.total_frames=1000), got {pair!r}"
             )
         if name not in known:
-            raise RecipeError(f"unknown recipe key {name}; known: {', '.join(sorted(known))}")
+            section_name = name.rpartition(".")[0]
+            siblings = [k for k in known if k.rpartition(".")[0] == section_name]
+            if not (section_name and siblings):
+                section_name, siblings = "", sorted({k.partition(".")[0] for k in known})
+            where = f" in {section_name}" if section_name else ""
+            keys = siblings
+            raise RecipeError(f"unknown recipe key {name}; known{where}: {', '.join(keys)}")
         try:
             value = yaml.safe_load(text)
         except yaml.YAMLError:

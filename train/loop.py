@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import logging
+import math
 import signal
 import threading
 from collections.abc import Iterator, Mapping
@@ -34,7 +35,7 @@ from mjland import policies
 from mjland.evaluation import evaluate
 from mjland.sim.files import remove_leftovers
 from mjland.train import checkpoints, collect, replay
-from mjland.train.config import Run
+from mjland.train.config import Run, TrainingError
 from mjland.train.logs import RunLogger, truncate_logs
 
 
@@ -128,6 +129,19 @@ def seed_everything(seed: int) -> None:
 def due(frames: int, previous: int, interval: int) -> bool:
     """Returns whether a multiple of `interval` was crossed going from `previous` to `frames`."""
     return interval > 0 and frames // interval > previous // interval
+
+
+def check_finite(parts: Mapping[str, float], frames: int, run: Run) -> None:
+    """Raises TrainingError when an update's loss is NaN or infinite: the networks are lost,
+    and going on would collect with them (every action NaN) until the final evaluation."""
+    loss = parts.get("train/loss")
+    if loss is not None and not math.isfinite(loss):
+        saved = (run.dir / "checkpoint.safetensors").is_file()
+        raise TrainingError(
+            f"the loss became {loss} at {frames} frames: training diverged (lower the learning "
+            "rates or check env.reward_scale and network.input_scales); "
+            + (f"{run.dir}'s last checkpoint is from before" if saved else "no checkpoint yet")
+        )
 
 
 def evaluate_policy(run: Run, policy: Any) -> dict[str, Any]:
@@ -256,6 +270,7 @@ def train_off_policy(run: Run, learner: Learner) -> dict[str, Any]:
                     for _ in range(cfg.optim.updates_per_batch):
                         parts = learner.update(buffer.sample(), buffer)
                         logger.updates += 1
+                    check_finite(parts, frames, run)
                     sync()
                 logger.log({**parts, **exploration}, frames)
                 if due(frames, previous, cfg.eval.interval):
