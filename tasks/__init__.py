@@ -20,8 +20,9 @@ from typing import Any
 
 from dm_control.rl import control
 
-from mjland.tasks.base import Domain, TaskError, Values, Variant
+from mjland.tasks.base import Domain, Variant
 from mjland.tasks.fingerprint import rollout_fingerprint
+from mjland.tasks.options import TaskError, Values
 
 
 def _discover() -> dict[str, Domain]:
@@ -72,7 +73,7 @@ def task_kwargs(domain: str, task: str) -> list[str]:
 
 
 def kwarg_values(domain: str, task: str) -> dict[str, Values]:
-    """Returns the values each of a task's keyword arguments takes (mjland.tasks.base.Values)."""
+    """Returns the values each of a task's keyword arguments takes (mjland.tasks.options.Values)."""
     names = task_kwargs(domain, task)
     fields = dataclasses.fields(variant(domain, task).config)
     return {field.name: field.metadata["values"] for field in fields if field.name in names}

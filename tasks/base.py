@@ -27,8 +27,6 @@ import abc
 import collections
 import dataclasses
 import inspect
-import math
-import numbers
 from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
 
@@ -41,6 +39,8 @@ from dm_control.utils import containers
 from dm_env import specs
 
 from mjland.render import Renderer
+from mjland.tasks import actions, options
+from mjland.tasks.options import TaskError
 
 # Every reason an episode can end with (docs/architecture.md lists them). "running" marks an
 # episode that has not ended; it never appears in a report. Arrays store indices into REASONS.
@@ -67,90 +67,6 @@ UNSTABLE = np.array(
         int(mujoco.mjtWarning.mjWARN_BADCTRL),
     ]
 )
-
-
-# -- Task keyword arguments, declared once as Config fields. ---------------------------------
-
-
-class TaskError(ValueError):
-    """A task that cannot be built or stepped as asked: unknown name, bad kwarg, bad action."""
-
-
-@dataclasses.dataclass(frozen=True)
-class Values:
-    """The values a task kwarg takes: a kind (bool, int, float, str) with bounds or choices.
-
-    `choices` lists the allowed strings, or values allowed besides the kind's ("dnv" beside a
-    number); `nullable` allows None. kind None: the Config checks the field itself.
-    """
-
-    kind: type | None
-    low: float | None = None
-    high: float | None = None
-    choices: tuple[Any, ...] = ()
-    nullable: bool = False
-
-    def check(self, name: str, value: Any) -> Any:
-        """Returns the value as stored (a plain bool, int or float), or raises TaskError."""
-        if value is None and self.nullable:
-            return None
-        if isinstance(value, str) or self.kind is str:
-            if value in self.choices:
-                return value
-            raise TaskError(f"{name} must be {self.describe()}, got {value!r}")
-        if self.kind is bool:
-            if isinstance(value, bool | np.bool_):
-                return bool(value)
-            raise TaskError(f"{name} must be true or false, got {value!r}")
-        integral = isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_)
-        real = isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
-        fits = integral if self.kind is int else real and math.isfinite(value)
-        if not fits or not (self.low is None or value >= self.low):
-            raise TaskError(f"{name} must be {self.describe()}, got {value!r}")
-        if not (self.high is None or value <= self.high):
-            raise TaskError(f"{name} must be {self.describe()}, got {value!r}")
-        return int(value) if self.kind is int else float(value)
-
-    def describe(self) -> str:
-        """Returns the values in words, e.g. "a number within [0, 1] or null"."""
-        if self.kind is str:
-            text = "one of " + ", ".join(map(str, self.choices))
-        elif self.kind is bool:
-            text = "true or false"
-        else:
-            text = "an integer" if self.kind is int else "a number"
-            if self.low is not None and self.high is not None:
-                text += f" within [{self.low:g}, {self.high:g}]"
-            elif self.low is not None:
-                text += f" >= {self.low:g}"
-            if self.choices:
-                text += " or " + " or ".join(repr(c) for c in self.choices)
-        return text + (" or null" if self.nullable else "")
-
-
-def option(default: Any, doc: str, values: Values) -> Any:
-    """Declares a task keyword argument: a Config field users set, its doc and its values."""
-    return dataclasses.field(
-        default=default, metadata={"doc": doc, "kwarg": True, "values": values}
-    )
-
-
-def setting(default: Any, doc: str) -> Any:
-    """Declares a Config field a variant fixes (not a keyword argument), with its doc."""
-    return dataclasses.field(default=default, metadata={"doc": doc, "kwarg": False})
-
-
-def check_options(config: Any) -> None:
-    """Checks (and stores as plain bools, ints, floats) every kwarg of a frozen Config.
-
-    Called first in each Config's __post_init__; the Config checks what its fields' Values
-    leave to it (kind None) and how fields constrain each other.
-    """
-    for field in dataclasses.fields(config):
-        values = field.metadata.get("values")
-        if values is not None and values.kind is not None:
-            stored = values.check(field.name, getattr(config, field.name))
-            object.__setattr__(config, field.name, stored)
 
 
 # -- Arrays over N worlds. --------------------------------------------------------------------
@@ -334,7 +250,8 @@ class Worlds(abc.ABC):
         diverged = self.diverged if ids is None else self.diverged[ids]
         if diverged.any():
             arrays = {
-                name: np.where(_rows(diverged, value), 0, value) for name, value in arrays.items()
+                name: np.where(actions.world_rows(diverged, value), 0, value)
+                for name, value in arrays.items()
             }
         return arrays
 
@@ -356,69 +273,15 @@ class Worlds(abc.ABC):
         return {"success": reason in SUCCESS_REASONS, "reason": reason, **metrics}
 
 
-def _rows(mask: np.ndarray, value: np.ndarray) -> np.ndarray:
-    """Returns a world mask (N,) shaped to broadcast over a (N, ...) array."""
-    return mask.reshape(len(mask), *([1] * (value.ndim - 1)))
-
-
-def check_actions(spec: specs.Array, action: Any, num_worlds: int) -> tuple[np.ndarray, np.ndarray]:
-    """Returns (every world's action, which worlds' actions are not finite) for the domain.
-
-    The action contract of every task: one action per world, shaped as the spec. A discrete
-    spec takes integers 0 to num_values - 1; a bounded one takes (num_worlds, *shape) numbers,
-    clipped to the bounds as dm_control does. Non-finite values end that world's episode
-    ("physics_diverged") and are replaced by the spec's lowest value. Anything else raises
-    TaskError naming the expected action.
-    """
-    value = np.asarray(action)
-    if value.dtype == bool or value.dtype.kind not in "iuf":
-        raise TaskError(f"{_expected(spec)}, got {value.dtype} values {_shown(value, num_worlds)}")
-    if isinstance(spec, specs.DiscreteArray):
-        if value.size != num_worlds:
-            raise TaskError(f"{_expected(spec)}, got shape {_shape(value, num_worlds)}")
-        numbers = value.reshape(num_worlds).astype(np.float64)
-        bad = ~np.isfinite(numbers)
-        chosen = np.where(bad, 0.0, numbers)
-        if np.any(chosen != np.round(chosen)) or np.any((chosen < 0) | (chosen >= spec.num_values)):
-            raise TaskError(f"{_expected(spec)}, got {_shown(value, num_worlds)}")
-        return chosen.astype(np.int64), bad
-    shape = (num_worlds, *spec.shape)
-    if value.shape != shape and not (spec.shape == (1,) and value.shape == (num_worlds,)):
-        raise TaskError(f"{_expected(spec)}, got shape {_shape(value, num_worlds)}")
-    value = value.reshape(shape).astype(np.float64)
-    bad = ~np.isfinite(value).reshape(num_worlds, -1).all(axis=1)
-    value = np.where(_rows(bad, value), np.broadcast_to(spec.minimum, spec.shape), value)
-    return np.clip(value, spec.minimum, spec.maximum), bad
-
-
-def _expected(spec: specs.Array) -> str:
-    if isinstance(spec, specs.DiscreteArray):
-        return f"expected an integer action 0-{spec.num_values - 1} ({spec.name}) per world"
-    low, high = np.min(spec.minimum), np.max(spec.maximum)
-    names = spec.name.replace("\t", ", ")
-    return f"expected an action of shape {spec.shape} ({names}) in [{low:g}, {high:g}] per world"
-
-
-def _shape(value: np.ndarray, num_worlds: int) -> tuple[int, ...]:
-    return (
-        value.shape[1:] if num_worlds == 1 and value.ndim and value.shape[0] == 1 else value.shape
-    )
-
-
-def _shown(value: np.ndarray, num_worlds: int) -> Any:
-    flat = value.reshape(-1).tolist()
-    return flat[0] if num_worlds == 1 and len(flat) == 1 else flat
-
-
 def begin_control_step(worlds: Worlds, sim: SimArrays, action: Any) -> None:
     """Checks every world's action against the action contract, then hands them to the domain.
 
     Worlds whose action is not finite end as "physics_diverged" (check_actions).
     """
-    actions, bad = check_actions(worlds.action_spec(), action, worlds.num_worlds)
+    checked, bad = actions.check_actions(worlds.action_spec(), action, worlds.num_worlds)
     if bad.any():
         worlds.diverge(bad)
-    worlds.before_control_step(sim, actions)
+    worlds.before_control_step(sim, checked)
 
 
 def physics_steps(
@@ -751,7 +614,7 @@ class Domain:
         whole multiple of the physics step); anything else raises TaskError.
         """
         model = mujoco.MjModel.__copy__(self.compile_model(config))
-        kwargs = _environment_kwargs(
+        kwargs = options.environment_kwargs(
             {"time_limit": self.time_limit, "control_timestep": self.control_timestep},
             environment_kwargs,
             model.opt.timestep,
@@ -761,28 +624,6 @@ class Domain:
         task._time_limit = kwargs["time_limit"]  # set once, before any episode
         task._control_timestep = kwargs["control_timestep"]
         return Environment(physics, task, **kwargs)
-
-
-def _environment_kwargs(
-    defaults: dict[str, float], given: Mapping[str, Any] | None, physics_timestep: float
-) -> dict[str, float]:
-    """Returns checked dm_control Environment kwargs: the task's defaults, then `given`."""
-    unknown = sorted(set(given or {}) - set(defaults))
-    if unknown:
-        raise TaskError(f"unknown environment kwarg {unknown[0]!r}; known: {', '.join(defaults)}")
-    kwargs = dict(defaults)
-    for name, value in (given or {}).items():
-        number = Values(float, low=0.0).check(name, value) if value != float("inf") else value
-        if not number > 0:
-            raise TaskError(f"{name} must be a number > 0 (s), got {value!r}")
-        kwargs[name] = float(number)
-    steps = kwargs["control_timestep"] / physics_timestep
-    if kwargs["control_timestep"] == float("inf") or abs(steps - round(steps)) > 1e-6:
-        raise TaskError(
-            f"control_timestep must be a whole multiple of the physics step "
-            f"({physics_timestep:g} s), got {kwargs['control_timestep']!r}"
-        )
-    return kwargs
 
 
 def _factory(domain: Domain, variant: Variant) -> Callable[..., control.Environment]:

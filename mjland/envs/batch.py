@@ -70,9 +70,9 @@ class WorldBatch:
         threads: int = 0,
     ) -> None:
         if isinstance(num_worlds, bool) or not isinstance(num_worlds, int | np.integer):
-            raise base.TaskError(f"num_envs must be an integer >= 1, got {num_worlds!r}")
+            raise tasks.TaskError(f"num_envs must be an integer >= 1, got {num_worlds!r}")
         if num_worlds < 1:
-            raise base.TaskError(f"num_envs must be >= 1, got {num_worlds}")
+            raise tasks.TaskError(f"num_envs must be >= 1, got {num_worlds}")
         kwargs = {**(task_kwargs or {}), "random": seed}
         # A dm_control env of the task supplies the compiled model, the specs and the limits.
         reference = tasks.load(domain, task, kwargs, environment_kwargs)
@@ -248,7 +248,7 @@ class BatchedEnv(EnvBase):
     ) -> None:
         device = torch.device(device)
         if device.type == "cuda" and not torch.cuda.is_available():
-            raise base.TaskError("device='cuda' requested but torch sees no CUDA device")
+            raise tasks.TaskError("device='cuda' requested but torch sees no CUDA device")
         core = WorldBatch(domain, task, num_envs, seed, task_kwargs, environment_kwargs, threads)
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.core = core
@@ -341,7 +341,7 @@ def _from_one_hot(values: np.ndarray) -> np.ndarray:
     valid = np.all((hot == 0) | (hot == 1), axis=-1) & (hot.sum(axis=-1) == 1)
     if not np.all(valid | ~finite):
         rows = np.flatnonzero(~valid & finite).tolist()
-        raise base.TaskError(
+        raise tasks.TaskError(
             f"one-hot actions must hold one 1 and {values.shape[-1] - 1} zeros per world; "
             f"worlds {rows} do not"
         )

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from mjland.tasks import base
+from mjland.tasks import options
 from mjland.tasks.intercept.detector import DetectorNoise
 
 # Episode timing (the paper: 1 s moveByVelocity commands, 200 steps).
@@ -51,48 +51,48 @@ IMAGES = ("depth", "wide", "none")
 class Config:
     """An intercept task: its settings (a variant's) and keyword arguments, validated once."""
 
-    images: str = base.setting(
+    images: str = options.setting(
         "depth", '"depth" (84x84 with the box), "wide" (256x144), "none" (scalars and rays)'
     )
-    random_heading: bool = base.setting(False, "draw the pursuer's initial heading uniformly")
-    target: str = base.option(
+    random_heading: bool = options.setting(False, "draw the pursuer's initial heading uniformly")
+    target: str = options.option(
         "hover",
         '"hover" | "waypoints" | "evade" (flees within 6 m)',
-        base.Values(str, choices=TARGETS),
+        options.Values(str, choices=TARGETS),
     )
-    spawn: str = base.option(
+    spawn: str = options.option(
         "nominal",
         '"nominal" (target ahead) | "teleport" (both anywhere: the paper\'s Model-7)',
-        base.Values(str, choices=SPAWNS),
+        options.Values(str, choices=SPAWNS),
     )
-    obstacles: int = base.option(
+    obstacles: int = options.option(
         8,
         "how many of the arena's 10 obstacles stand",
-        base.Values(int, 0, len(OBSTACLE_BODIES)),
+        options.Values(int, 0, len(OBSTACLE_BODIES)),
     )
-    target_speed: float = base.option(
-        1.0, "target speed in m/s (waypoints, evade)", base.Values(float, 0.0, 3.0)
+    target_speed: float = options.option(
+        1.0, "target speed in m/s (waypoints, evade)", options.Values(float, 0.0, 3.0)
     )
-    target_distance: float = base.option(
-        8.0, "nominal spawn: the target this far ahead in m", base.Values(float, 2.0, 20.0)
+    target_distance: float = options.option(
+        8.0, "nominal spawn: the target this far ahead in m", options.Values(float, 2.0, 20.0)
     )
-    target_height: float = base.option(
-        5.0, "nominal spawn: the target this far up in m", base.Values(float, -1.0, 9.0)
+    target_height: float = options.option(
+        5.0, "nominal spawn: the target this far up in m", options.Values(float, -1.0, 9.0)
     )
-    miss_rate: float = base.option(
-        0.0, "detector: chance a visible target is not detected", base.Values(float, 0.0, 1.0)
+    miss_rate: float = options.option(
+        0.0, "detector: chance a visible target is not detected", options.Values(float, 0.0, 1.0)
     )
-    box_jitter: float = base.option(
-        0.0, "detector: box edge noise, a fraction of its size", base.Values(float, 0.0, 1.0)
+    box_jitter: float = options.option(
+        0.0, "detector: box edge noise, a fraction of its size", options.Values(float, 0.0, 1.0)
     )
-    rgb: bool = base.option(False, "also observe the 256x144 colour image", base.Values(bool))
+    rgb: bool = options.option(False, "also observe the 256x144 colour image", options.Values(bool))
 
     def __post_init__(self) -> None:
-        base.check_options(self)
+        options.check_options(self)
         if self.images not in IMAGES:
-            raise base.TaskError(f"unknown images {self.images!r}; known: {', '.join(IMAGES)}")
+            raise options.TaskError(f"unknown images {self.images!r}; known: {', '.join(IMAGES)}")
         if self.target_speed == 0.0 and self.target != "hover":
-            raise base.TaskError(f"target={self.target!r} needs target_speed > 0")
+            raise options.TaskError(f"target={self.target!r} needs target_speed > 0")
 
     @property
     def noise(self) -> DetectorNoise:

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from mjland.tasks import base
+from mjland.tasks import options
 
 CONTROL_TIMESTEP = 0.02  # (Seconds) two 0.01 s physics steps
 TIME_LIMIT = 20.0  # (Seconds) the paper's 1000 steps of 0.02 s
@@ -34,7 +34,7 @@ REWARDS = ("shaped", "plain")
 CONTROLS = ("thrusters", "gimbal")
 
 
-_WIND = base.Values(float, -20.0, 20.0)  # (m/s) each component of the wind
+_WIND = options.Values(float, -20.0, 20.0)  # (m/s) each component of the wind
 
 
 def _wind_pair(value: Any, planar: bool) -> tuple[float, float]:
@@ -43,14 +43,14 @@ def _wind_pair(value: Any, planar: bool) -> tuple[float, float]:
     if not pair:
         try:
             return (_WIND.check("wind", value), 0.0)
-        except base.TaskError:
-            raise base.TaskError(
+        except options.TaskError:
+            raise options.TaskError(
                 f"wind must be a speed along x (m/s) or a pair [wx, wy] within [-20, 20], "
                 f"got {value!r}"
             ) from None
     wx, wy = (_WIND.check("wind", v) for v in value)
     if planar and wy != 0:
-        raise base.TaskError(f"the planar tasks take wind along x only, got {value!r}")
+        raise options.TaskError(f"the planar tasks take wind along x only, got {value!r}")
     return (wx, wy)
 
 
@@ -58,37 +58,39 @@ def _wind_pair(value: Any, planar: bool) -> tuple[float, float]:
 class Config:
     """A rocket task: its settings (a variant's) and keyword arguments, validated once."""
 
-    control: str = base.setting(
+    control: str = options.setting(
         "gimbal", "thrusters: the paper's four actions; gimbal: throttle and nozzle angles"
     )
-    planar: bool = base.setting(True, "x-z flight with pitch only (else a free body)")
-    reward: str = base.option(
+    planar: bool = options.setting(True, "x-z flight with pitch only (else a free body)")
+    reward: str = options.option(
         "shaped",
         '"shaped" (the paper\'s Eq. 4) | "plain" (terminal only)',
-        base.Values(str, choices=REWARDS),
+        options.Values(str, choices=REWARDS),
     )
-    init_noise: float = base.option(
-        0.1, "start jitter, a fraction of each nominal value", base.Values(float, 0.0, 1.0)
+    init_noise: float = options.option(
+        0.1, "start jitter, a fraction of each nominal value", options.Values(float, 0.0, 1.0)
     )
-    mass_scale: float = base.option(
-        1.0, "multiplies the rocket's mass and inertia", base.Values(float, 1e-3, 100.0)
+    mass_scale: float = options.option(
+        1.0, "multiplies the rocket's mass and inertia", options.Values(float, 1e-3, 100.0)
     )
-    thrust_scale: float = base.option(
-        1.0, "multiplies every thruster's force", base.Values(float, 0.0, 100.0)
+    thrust_scale: float = options.option(
+        1.0, "multiplies every thruster's force", options.Values(float, 0.0, 100.0)
     )
-    pad_speed: float = base.option(
-        PAD_SPEED, "pad speed along its track in m/s", base.Values(float, 0.0, 5.0)
+    pad_speed: float = options.option(
+        PAD_SPEED, "pad speed along its track in m/s", options.Values(float, 0.0, 5.0)
     )
-    wind: float | Sequence[float] = base.option(
+    wind: float | Sequence[float] = options.option(
         0.0,
         "air speed along x in m/s (a pair [wx, wy] in 3-D); acts through the drag",
-        base.Values(None),
+        options.Values(None),
     )
 
     def __post_init__(self) -> None:
-        base.check_options(self)
+        options.check_options(self)
         if self.control not in CONTROLS:
-            raise base.TaskError(f"unknown control {self.control!r}; known: {', '.join(CONTROLS)}")
+            raise options.TaskError(
+                f"unknown control {self.control!r}; known: {', '.join(CONTROLS)}"
+            )
         object.__setattr__(self, "wind", _wind_pair(self.wind, self.planar))
 
 

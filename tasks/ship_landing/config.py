@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from mjland.sim import waves, wind
-from mjland.tasks import base
+from mjland.tasks import options
 
 CONTROL_TIMESTEP = 0.02  # (Seconds) two 0.01 s physics steps
 TIME_LIMIT = 60.0  # (Seconds)
@@ -30,44 +30,44 @@ REWARDS = ("sparse", "distance", "scaled")
 class Config:
     """A ship-landing task: its settings (a variant's) and keyword arguments, validated once."""
 
-    sea_state: int | None = base.option(
+    sea_state: int | None = options.option(
         None,
         "WMO code 0-9, or None to draw 0-6 per episode",
-        base.Values(int, 0, 9, nullable=True),
+        options.Values(int, 0, 9, nullable=True),
     )
-    hs: float | None = base.option(
+    hs: float | None = options.option(
         None,
         "significant wave height in m (overrides the code's)",
-        base.Values(float, 0.0, 30.0, nullable=True),
+        options.Values(float, 0.0, 30.0, nullable=True),
     )
-    tp: float | None = base.option(
+    tp: float | None = options.option(
         None,
         "peak period in s (overrides the code's)",
-        base.Values(float, 1.0, 40.0, nullable=True),
+        options.Values(float, 1.0, 40.0, nullable=True),
     )
-    gamma: float | str = base.option(
+    gamma: float | str = options.option(
         3.3,
         'JONSWAP peak shape (>= 1), or "dnv" for DNV\'s rule',
-        base.Values(float, 1.0, 20.0, choices=("dnv",)),
+        options.Values(float, 1.0, 20.0, choices=("dnv",)),
     )
-    reward: str = base.option(
-        "distance", '"sparse" | "distance" | "scaled"', base.Values(str, choices=REWARDS)
+    reward: str = options.option(
+        "distance", '"sparse" | "distance" | "scaled"', options.Values(str, choices=REWARDS)
     )
-    wind: float | None = base.option(
+    wind: float | None = options.option(
         None,
         "mean wind in m/s; None draws 0-6 m/s per episode",
-        base.Values(float, 0.0, 30.0, nullable=True),
+        options.Values(float, 0.0, 30.0, nullable=True),
     )
-    gusts: bool = base.option(True, "add Dryden gusts to the mean wind", base.Values(bool))
-    deck_axes: tuple[float, float, float] = base.setting(
+    gusts: bool = options.option(True, "add Dryden gusts to the mean wind", options.Values(bool))
+    deck_axes: tuple[float, float, float] = options.setting(
         (1.0, 0.0, 0.0), "heave, pitch, roll of the deck on (1) or off (0)"
     )
-    free_flight: bool = base.setting(
+    free_flight: bool = options.setting(
         False, "6-DoF vehicle with rate commands, offsets and wind (else a vertical slide)"
     )
 
     def __post_init__(self) -> None:
-        base.check_options(self)
+        options.check_options(self)
 
 
 @dataclasses.dataclass(frozen=True)
