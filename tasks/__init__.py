@@ -3,7 +3,7 @@
     env = load("ship_landing", "vertical", task_kwargs={"random": 0, "sea_state": 4})
 
 A domain is discovered, not listed: adding `tasks/<domain>/` with a `DOMAIN` (a
-mjland.tasks.base.Domain) adds its tasks here, to ALL_TASKS, the Gymnasium ids, `mjland
+mjland.tasks.declarations.Domain) adds its tasks here, to ALL_TASKS, the Gymnasium ids, `mjland
 tasks` and the suite-wide tests. Each task's facts (baseline, kwargs, target) come from its
 `Variant` declaration.
 """
@@ -20,7 +20,7 @@ from typing import Any
 
 from dm_control.rl import control
 
-from mjland.tasks.base import Domain, Variant
+from mjland.tasks.declarations import Domain, Variant
 from mjland.tasks.fingerprint import rollout_fingerprint
 from mjland.tasks.options import TaskError, Values
 

@@ -17,7 +17,7 @@ from dm_env import specs, test_utils
 import mjland
 from mjland import tasks
 from mjland.envs.gymnasium_env import gym_id
-from mjland.tasks import base, rocket
+from mjland.tasks import declarations, rocket
 from mjland.tasks.rocket.baseline import RocketDiscretePilot
 from mjland.tasks.rocket.config import Config
 from mjland.train import config, run
@@ -302,7 +302,7 @@ def test_a_variant_is_one_declaration():
     """A task declared on a copy of a domain builds and steps with no other code."""
     domain = dataclasses.replace(rocket.DOMAIN, variants={}, suite=containers.TaggedTasks())
     domain.add(
-        base.Variant(
+        declarations.Variant(
             "discrete_3d",
             Config(control="thrusters", planar=False),
             RocketDiscretePilot,

@@ -69,7 +69,7 @@ all its worlds and closes them in `close()`.
 
 from __future__ import annotations
 
-from mjland.tasks import base
+from mjland.tasks import declarations
 from mjland.tasks.intercept import baseline
 from mjland.tasks.intercept.config import CONTROL_TIMESTEP, TIME_LIMIT, Config
 from mjland.tasks.intercept.physics import InterceptTask, Physics, compiled_model
@@ -77,7 +77,7 @@ from mjland.tasks.intercept.worlds import InterceptWorlds
 
 _NO_DETECTOR = ("miss_rate", "box_jitter")  # tasks without the detection box have no detector
 
-DOMAIN = base.Domain(
+DOMAIN = declarations.Domain(
     name="intercept",
     config=Config,
     worlds=InterceptWorlds,
@@ -90,7 +90,7 @@ DOMAIN = base.Domain(
     task=InterceptTask,
 )
 DOMAIN.add(
-    base.Variant(
+    declarations.Variant(
         "depth",
         Config(images="depth"),
         baseline.InterceptPursuit,
@@ -99,7 +99,7 @@ DOMAIN.add(
     )
 )
 DOMAIN.add(
-    base.Variant(
+    declarations.Variant(
         "depth_wide",
         Config(images="wide"),
         baseline.InterceptPursuit,
@@ -108,7 +108,7 @@ DOMAIN.add(
     )
 )
 DOMAIN.add(
-    base.Variant(
+    declarations.Variant(
         "state",
         Config(images="none"),
         baseline.InterceptPursuit,
@@ -118,7 +118,7 @@ DOMAIN.add(
     )
 )
 DOMAIN.add(
-    base.Variant(
+    declarations.Variant(
         "random_heading",
         Config(images="depth", random_heading=True),
         baseline.InterceptPursuit,

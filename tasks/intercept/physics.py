@@ -10,7 +10,7 @@ import numpy as np
 
 from mjland.models import scene_path
 from mjland.sim import rotations
-from mjland.tasks import base
+from mjland.tasks import single_world
 from mjland.tasks.intercept import flight, sensing
 from mjland.tasks.intercept.arena import EpisodeDraw
 from mjland.tasks.intercept.config import CAMERA, WIDE_CAMERA, WIDE_SIZE, Config
@@ -18,10 +18,10 @@ from mjland.tasks.intercept.video import VideoDirector
 from mjland.tasks.intercept.worlds import Indices, InterceptWorlds
 
 
-class Physics(base.WorldsPhysics):
+class Physics(single_world.WorldsPhysics):
     """Intercept physics: one world of InterceptWorlds, with the accessors the pursuit reads.
 
-    It owns one `mjland.render.Renderer` per image size (base.WorldsPhysics), closed by
+    It owns one `mjland.render.Renderer` per image size (single_world.WorldsPhysics), closed by
     `free()`: evaluation, the CLI and tests free their physics.
     """
 
@@ -74,7 +74,7 @@ class Physics(base.WorldsPhysics):
         )
 
 
-class InterceptTask(base.WorldsTask):
+class InterceptTask(single_world.WorldsTask):
     """Catch the target drone: come within 1 m of it without touching anything or leaving."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:

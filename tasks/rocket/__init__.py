@@ -81,13 +81,13 @@ value, and of a floor scale for the zero-valued ones: vx, vy 2 m/s; y 3 m; pitch
 
 from __future__ import annotations
 
-from mjland.tasks import base
+from mjland.tasks import declarations
 from mjland.tasks.rocket import baseline
 from mjland.tasks.rocket.config import CONTROL_TIMESTEP, TIME_LIMIT, Config
 from mjland.tasks.rocket.physics import Physics, compiled_model
 from mjland.tasks.rocket.worlds import RocketWorlds
 
-DOMAIN = base.Domain(
+DOMAIN = declarations.Domain(
     name="rocket",
     config=Config,
     worlds=RocketWorlds,
@@ -98,7 +98,7 @@ DOMAIN = base.Domain(
     trajectory=("rocket", 1),  # the paper's y: the altitude
 )
 DOMAIN.add(
-    base.Variant(
+    declarations.Variant(
         "discrete",
         Config(control="thrusters"),
         baseline.RocketDiscretePilot,
@@ -107,7 +107,7 @@ DOMAIN.add(
     )
 )
 DOMAIN.add(
-    base.Variant(
+    declarations.Variant(
         "gimbal",
         Config(control="gimbal"),
         baseline.RocketGimbalPilot,
@@ -116,7 +116,7 @@ DOMAIN.add(
     )
 )
 DOMAIN.add(
-    base.Variant(
+    declarations.Variant(
         "gimbal_3d",
         Config(control="gimbal", planar=False),
         baseline.RocketGimbal3dPilot,

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from mjland.models import scene_path
-from mjland.tasks import base
+from mjland.tasks import single_world
 from mjland.tasks.rocket.config import (
     GEAR_DEPTH,
     PAD_HEIGHT,
@@ -25,7 +25,7 @@ _THRUSTERS = ("main_engine", "rcs_left", "rcs_right", "rcs_roll")
 _FLAME_LENGTH = 0.36  # (m) flame length at full throttle (rocket.xml)
 
 
-class Physics(base.WorldsPhysics):
+class Physics(single_world.WorldsPhysics):
     """Rocket physics: one world of RocketWorlds, with the accessors the scripted pilots read."""
 
     worlds: RocketWorlds | None = None

@@ -67,13 +67,13 @@ yaw within +-0.25 rad.
 
 from __future__ import annotations
 
-from mjland.tasks import base
+from mjland.tasks import declarations
 from mjland.tasks.ship_landing import baseline
 from mjland.tasks.ship_landing.config import CONTROL_TIMESTEP, TIME_LIMIT, Config
 from mjland.tasks.ship_landing.physics import Physics, compiled_model
 from mjland.tasks.ship_landing.worlds import ShipLandingWorlds
 
-DOMAIN = base.Domain(
+DOMAIN = declarations.Domain(
     name="ship_landing",
     config=Config,
     worlds=ShipLandingWorlds,
@@ -84,7 +84,7 @@ DOMAIN = base.Domain(
     trajectory=("relative_height", 0),
 )
 DOMAIN.add(
-    base.Variant(
+    declarations.Variant(
         "vertical",
         Config(),
         baseline.VerticalLandingPID,
@@ -94,7 +94,7 @@ DOMAIN.add(
     )
 )
 DOMAIN.add(
-    base.Variant(
+    declarations.Variant(
         "full",
         Config(deck_axes=(1.0, 1.0, 1.0), free_flight=True),
         baseline.FullLandingPID,

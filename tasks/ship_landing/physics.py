@@ -9,12 +9,12 @@ import numpy as np
 
 from mjland.models import scene_path
 from mjland.sim.airframe import Airframe
-from mjland.tasks import base
+from mjland.tasks import single_world
 from mjland.tasks.ship_landing.config import GEAR_DEPTH, MEAN_DECK_HEIGHT, START_CLEARANCE, Config
 from mjland.tasks.ship_landing.worlds import ShipLandingWorlds
 
 
-class Physics(base.WorldsPhysics):
+class Physics(single_world.WorldsPhysics):
     """Ship-landing physics: one world of ShipLandingWorlds, with named accessors."""
 
     worlds: ShipLandingWorlds | None = None
