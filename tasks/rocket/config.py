@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from mjland.tasks import options
+from mjland.tasks import options, shaping
 
 CONTROL_TIMESTEP = 0.02  # (Seconds) two 0.01 s physics steps
 TIME_LIMIT = 20.0  # (Seconds) the paper's 1000 steps of 0.02 s
@@ -30,7 +30,7 @@ _FLOOR_TILT = np.radians(10.0)  # (rad) for pitch and roll: the landing tilt lim
 _FLOOR_YAW = np.pi  # (rad) for yaw
 _FLOOR_RATE = 1.0  # (rad/s) for angular rates
 
-REWARDS = ("shaped", "plain")
+REWARDS = ("shaped", "plain", "potential")
 CONTROLS = ("thrusters", "gimbal")
 
 
@@ -64,9 +64,10 @@ class Config:
     planar: bool = options.setting(True, "x-z flight with pitch only (else a free body)")
     reward: str = options.option(
         "shaped",
-        '"shaped" (the paper\'s Eq. 4) | "plain" (terminal only)',
+        '"shaped" (the paper\'s Eq. 4) | "plain" (terminal only) | "potential" (for learners)',
         options.Values(str, choices=REWARDS),
     )
+    discount: float = shaping.discount_option()
     init_noise: float = options.option(
         0.1, "start jitter, a fraction of each nominal value", options.Values(float, 0.0, 1.0)
     )

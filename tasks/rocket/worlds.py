@@ -16,7 +16,7 @@ import numpy as np
 from dm_env import specs
 
 from mjland.sim import rotations
-from mjland.tasks import base
+from mjland.tasks import base, shaping
 from mjland.tasks.rocket import config as rocket_config
 from mjland.tasks.rocket.config import (
     BOUNDS_HALF_WIDTH,
@@ -42,6 +42,14 @@ _VX_WEIGHT = 0.3  # (1/(m/s)) per m/s of horizontal speed
 _VY_WEIGHT = 0.5  # (1/(m/s)) per m/s of vertical speed
 _ALTITUDE_WEIGHT = 0.1  # (1/m) per metre of altitude
 _STEP_PENALTY = 0.05  # (-) per step
+# `potential`: terminal +-1 and potential-based shaping (docs/domains.md). Phi weighs the
+# altitude, the distance to the pad, the descent speed's error from a glide profile, the
+# horizontal speed relative to the pad and the tilt, each over the scale at which it matters.
+_POTENTIAL_SCALES = {"altitude": 15.0, "error": 3.0, "descent": 2.0, "drift": 1.0, "tilt": 20.0}
+_POTENTIAL_WEIGHTS = {"altitude": 0.25, "error": 0.25, "descent": 0.2, "drift": 0.15, "tilt": 0.15}
+_PROFILE_TOUCHDOWN = 0.6  # (m/s) the glide profile's descent speed at the pad
+_PROFILE_SLOPE = 0.3  # (1/s) its rise per metre of altitude
+_PROFILE_MAX = 3.0  # (m/s) its cap, high up
 
 _TOUCH = (
     "touch_body",
@@ -226,6 +234,28 @@ def reward(kind: str, sensors: Mapping[str, np.ndarray], reason: np.ndarray) -> 
     )
 
 
+def potential(sensors: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Returns the shaping potential Phi (N,) of reward=potential, within (-1, 0]: 0 on the
+    pad centre, upright, at the glide profile's descent speed and the pad's velocity.
+
+    The descent speed is compared with a glide profile: 0.6 m/s at the pad, rising 0.3 m/s per
+    metre of altitude up to 3 m/s. Each term is a distance over its scale, saturated and
+    weighted (shaping.saturated).
+    """
+    height = np.maximum(altitude(sensors), 0.0)
+    relative = sensors["linear_velocity"] - sensors["pad_velocity"]
+    profile = np.minimum(_PROFILE_TOUCHDOWN + _PROFILE_SLOPE * height, _PROFILE_MAX)
+    distances = {
+        "altitude": height,
+        "error": horizontal_error(sensors),
+        "descent": np.abs(-relative[:, 2] - profile),
+        "drift": np.linalg.norm(relative[:, :2], axis=1),
+        "tilt": tilt_deg(sensors),
+    }
+    terms = {name: value / _POTENTIAL_SCALES[name] for name, value in distances.items()}
+    return shaping.saturated(terms, _POTENTIAL_WEIGHTS)
+
+
 class Indices:
     """Model addresses the hot path uses, resolved once per model (named indexing is slow)."""
 
@@ -301,6 +331,9 @@ class RocketWorlds(base.Worlds):
         self.touchdown = np.full((num_worlds, self.index.layout.size), np.nan)
         self.touchdown_time = np.full(num_worlds, np.nan)  # (s) NaN before the first contact
         self.just_ended = np.zeros(num_worlds, dtype=bool)  # episodes this step ended
+        self.shaper = (
+            shaping.Shaping(num_worlds, config.discount) if config.reward == "potential" else None
+        )
 
     def draw_episode(self, random: Any) -> EpisodeDraw:
         """Returns one world's start state: the nominal start jittered by `init_noise`."""
@@ -363,6 +396,8 @@ class RocketWorlds(base.Worlds):
         """
         action = np.asarray(action).reshape(self.num_worlds, -1)
         self.set_commands(sim, commands(self.config, action))
+        if self.shaper is not None:
+            self.shaper.start(potential(self.index.layout.split(sim.sensordata)))
 
     def before_physics_step(self, sim: base.SimArrays) -> None:
         """Sets every world's pad drive reference for one physics step, reversing at the ends.
@@ -409,6 +444,8 @@ class RocketWorlds(base.Worlds):
         left = was_running & ~contact & out_of_bounds(sensors)
         self.reason[left] = base.REASON_INDEX["out_of_bounds"]
         self.just_ended = was_running & ~self.running()
+        if self.shaper is not None:
+            self.shaper.finish(potential(sensors), self.running(), was_running)
 
     def observe(self, sim: base.SimArrays) -> dict[str, np.ndarray]:
         """Returns the task's observation arrays for every world."""
@@ -424,4 +461,6 @@ class RocketWorlds(base.Worlds):
         """
         sensors = self.index.layout.split(sim.sensordata)
         reason = np.where(self.just_ended, self.reason, base.REASON_INDEX["running"])
+        if self.shaper is not None:
+            return shaping.terminal_reward(reason) + self.shaper.terms
         return reward(self.config.reward, sensors, reason)

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from mjland.sim import waves, wind
-from mjland.tasks import options
+from mjland.tasks import options, shaping
 
 CONTROL_TIMESTEP = 0.02  # (Seconds) two 0.01 s physics steps
 TIME_LIMIT = 60.0  # (Seconds)
@@ -23,7 +23,7 @@ _START_OFFSET = 5.0  # (m) largest horizontal start offset from the deck centre 
 _START_YAW = 0.25  # (rad) largest start yaw magnitude (`full`)
 _MAX_MEAN_WIND = 6.0  # (m/s) mean wind drawn uniformly up to this when `wind` is None
 
-REWARDS = ("sparse", "distance", "scaled")
+REWARDS = ("sparse", "distance", "scaled", "potential")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,8 +51,11 @@ class Config:
         options.Values(float, 1.0, 20.0, choices=("dnv",)),
     )
     reward: str = options.option(
-        "distance", '"sparse" | "distance" | "scaled"', options.Values(str, choices=REWARDS)
+        "distance",
+        '"sparse" | "distance" (the paper\'s) | "scaled" | "potential" (shaping for learners)',
+        options.Values(str, choices=REWARDS),
     )
+    discount: float = shaping.discount_option()
     wind: float | None = options.option(
         None,
         "mean wind in m/s; None draws 0-6 m/s per episode",

@@ -18,7 +18,7 @@ from dm_env import specs
 
 from mjland.sim import rotations, waves, wind
 from mjland.sim.airframe import Airframe
-from mjland.tasks import base
+from mjland.tasks import base, shaping
 from mjland.tasks.ship_landing import config as ship_config
 from mjland.tasks.ship_landing.config import (
     GEAR_DEPTH,
@@ -52,6 +52,20 @@ _HEIGHT_WEIGHT = 0.01  # (1/m) shaping per metre of clearance, per step
 _SPEED_WEIGHT = 0.005  # (1/(m/s)) shaping per m/s of approach speed beyond the glide slope
 _GLIDE_SLOPE = 0.5  # (1/s) approach speed the shaping tolerates per metre of clearance
 _SCALE = 100.0  # (-) `scaled` divides the `distance` reward by this, so returns are O(1)
+# `potential`: terminal +-1 and potential-based shaping (docs/domains.md). Phi weighs the
+# clearance, the approach speed's error from a glide profile and (`full`) the horizontal
+# offset, horizontal speed and tilt, each over the scale at which it matters.
+_POTENTIAL_HEIGHT = 15.0  # (m) the start clearance
+_POTENTIAL_SPEED = 2.0  # (m/s)
+_POTENTIAL_OFFSET = 5.0  # (m) the largest start offset
+_POTENTIAL_TILT = 30.0  # (deg)
+_PROFILE_TOUCHDOWN = 0.5  # (m/s) the glide profile's approach speed at the deck
+_PROFILE_SLOPE = 0.6  # (1/s) its rise per metre of clearance
+_PROFILE_MAX = 3.5  # (m/s) its cap, high up
+_POTENTIAL_WEIGHTS = {  # (-) each sums to 1, so Phi lies within (-1, 0]
+    "vertical": {"height": 0.5, "speed": 0.5},
+    "full": {"height": 0.3, "speed": 0.3, "offset": 0.2, "drift": 0.1, "tilt": 0.1},
+}
 
 # Sensors a rotor-count-agnostic reader needs, in the order the feet are listed in the model.
 _FEET = ("front_left", "front_right", "rear_right", "rear_left")
@@ -201,6 +215,7 @@ def reward(
                 slope of 0.5 m/s per metre, +100 landed, -100 - 50 per m/s above the 1 m/s
                 landing limit on a crash.
       scaled:   `distance` divided by 100, so a whole episode's return is of order one.
+    (`potential`, for learners, is the Worlds' own: terminal_reward plus its shaping.)
     """
     landed = reason == base.REASON_INDEX["landed"]
     failed = np.isin(reason, [base.REASON_INDEX["crashed"], base.REASON_INDEX["out_of_bounds"]])
@@ -218,6 +233,30 @@ def reward(
         - np.where(failed, _CRASH_SPEED_PENALTY * overspeed, 0.0)
     )
     return shaped / _SCALE if kind == "scaled" else shaped
+
+
+def potential(sensors: Mapping[str, np.ndarray], free_flight: bool) -> np.ndarray:
+    """Returns the shaping potential Phi (N,) of reward=potential, within (-1, 0]: 0 on the
+    deck at the glide profile's speed, nearer -1 the farther the state is from a landing.
+
+    Each term is a distance over its scale, saturated and weighted (shaping.saturated).
+    The approach speed is compared with a glide profile: 0.5 m/s at the deck, rising 0.6 m/s
+    per metre of clearance up to 3.5 m/s (about 6 s down from 15 m; the PID takes 8.9 s).
+    """
+    clearance = np.maximum(relative_height(sensors), 0.0)
+    relative = sensors["linear_velocity"] - deck_point_velocity(sensors)
+    profile = np.minimum(_PROFILE_TOUCHDOWN + _PROFILE_SLOPE * clearance, _PROFILE_MAX)
+    terms = {
+        "height": clearance / _POTENTIAL_HEIGHT,
+        "speed": np.abs(-relative[:, 2] - profile) / _POTENTIAL_SPEED,
+    }
+    if free_flight:
+        offset = sensors["position"][:, :2] - sensors["deck_position"][:, :2]
+        cos_tilt = np.clip(rotations.z_axis(sensors["orientation"])[:, 2], -1.0, 1.0)
+        terms["offset"] = np.linalg.norm(offset, axis=1) / _POTENTIAL_OFFSET
+        terms["drift"] = np.linalg.norm(relative[:, :2], axis=1) / _POTENTIAL_SPEED
+        terms["tilt"] = np.degrees(np.arccos(cos_tilt)) / _POTENTIAL_TILT
+    return shaping.saturated(terms, _POTENTIAL_WEIGHTS["full" if free_flight else "vertical"])
 
 
 class Indices:
@@ -276,6 +315,9 @@ class ShipLandingWorlds(base.Worlds):
         self.below_since = np.full(num_worlds, np.nan)
         self.touchdown_vz = np.full(num_worlds, np.nan)  # of this step's classification
         self.just_ended = np.zeros(num_worlds, dtype=bool)  # episodes this step ended
+        self.shaper = (
+            shaping.Shaping(num_worlds, config.discount) if config.reward == "potential" else None
+        )
 
     def draw_episode(self, random: Any) -> EpisodeDraw:
         """Returns one world's episode: sea state, deck motion, start and wind."""
@@ -333,6 +375,9 @@ class ShipLandingWorlds(base.Worlds):
 
     def before_control_step(self, sim: base.SimArrays, action: np.ndarray) -> None:
         """Turns actions (N, 1) or (N, 4) in [-1, 1] into rotor or rate-loop commands."""
+        if self.shaper is not None:
+            sensors = self.index.layout.split(sim.sensordata)
+            self.shaper.start(potential(sensors, self.config.free_flight))
         action = np.clip(np.asarray(action, float).reshape(self.num_worlds, -1), -1.0, 1.0)
         collective = self.airframe.max_thrust * (action[:, 0] + 1.0) / 2.0
         if self.config.free_flight:
@@ -400,6 +445,9 @@ class ShipLandingWorlds(base.Worlds):
         undecided &= self.running()
         self.reason[undecided & out_of_bounds(sensors)] = base.REASON_INDEX["out_of_bounds"]
         self.just_ended = was_running & ~self.running()
+        if self.shaper is not None:
+            phi = potential(sensors, self.config.free_flight)
+            self.shaper.finish(phi, self.running(), was_running)
 
     def observe(self, sim: base.SimArrays) -> dict[str, np.ndarray]:
         """Returns the task's observation arrays for every world."""
@@ -415,4 +463,6 @@ class ShipLandingWorlds(base.Worlds):
         """
         sensors = self.index.layout.split(sim.sensordata)
         reason = np.where(self.just_ended, self.reason, base.REASON_INDEX["running"])
+        if self.shaper is not None:
+            return shaping.terminal_reward(reason) + self.shaper.terms
         return reward(self.config.reward, sensors, reason, self.touchdown_vz)

@@ -1,0 +1,63 @@
+"""Potential-based reward shaping over N worlds (Ng, Harada and Russell 1999).
+
+A domain's reward=potential pays its terminal reward plus F = gamma Phi(s') - Phi(s) on each
+control step, where Phi is the domain's potential of a state and gamma the learner's discount
+(the task kwarg `discount`). Phi is taken as 0 once an episode has ended, so the discounted
+sum of F over an episode telescopes to gamma^T Phi(s_T) - Phi(s_0) (s_T the state at a time
+limit, or 0 after a terminal) whatever the actions: shaping adds the same to every policy's
+return from a state and leaves the optimal policy unchanged, while the learner sees progress
+towards the goal at every step instead of a terminal reward discounted to almost nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from mjland.tasks import base, options
+
+
+class Shaping:
+    """The shaping terms of N worlds: `start` at the beginning of a control step with Phi of
+    the state, `finish` at its end with Phi of the new state; `terms` then holds F (N,)."""
+
+    def __init__(self, num_worlds: int, discount: float) -> None:
+        self.discount = discount
+        self.before = np.zeros(num_worlds)  # Phi(s) at the start of the control step
+        self.terms = np.zeros(num_worlds)  # F of the last control step
+
+    def start(self, phi: np.ndarray) -> None:
+        """Records Phi(s) (N,) at the start of a control step."""
+        self.before = np.asarray(phi, dtype=float).copy()
+
+    def finish(self, phi: np.ndarray, running: np.ndarray, was_running: np.ndarray) -> None:
+        """Computes F from Phi(s') (N,); worlds whose episode ended this step take Phi = 0,
+        worlds that were not running get F = 0."""
+        after = np.where(running, phi, 0.0)
+        self.terms = np.where(was_running, self.discount * after - self.before, 0.0)
+
+
+def saturated(terms: Mapping[str, np.ndarray], weights: Mapping[str, float]) -> np.ndarray:
+    """Returns a potential (N,) from distances to the goal, each already over its scale:
+    -sum(w * x / (1 + x)). Saturation keeps every state (a fall at 20 m/s) above -sum(w), so
+    with weights summing to 1 no shaping step outweighs the terminal +-1."""
+    return -sum(weights[name] * value / (1.0 + value) for name, value in terms.items())
+
+
+def terminal_reward(reason: np.ndarray) -> np.ndarray:
+    """Returns reward=potential's terminal part (N,) from reasons (indices into base.REASONS):
+    +1 for a success, -1 for any other ending but a timeout, 0 while running or at a timeout."""
+    success = np.isin(reason, [base.REASON_INDEX[r] for r in base.SUCCESS_REASONS])
+    neutral = np.isin(reason, [base.REASON_INDEX["running"], base.REASON_INDEX["timeout"]])
+    return np.where(success, 1.0, np.where(neutral, 0.0, -1.0))
+
+
+def discount_option() -> Any:
+    """Declares a domain Config's `discount` kwarg, the learner's discount its shaping uses."""
+    return options.option(
+        0.99,
+        "reward=potential: the learner's discount, which its shaping must share",
+        options.Values(float, 0.0, 1.0),
+    )
