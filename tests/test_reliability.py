@@ -246,6 +246,11 @@ BAD_COMMAND_LINES = [
     ),
     ("no recipe named", ["train"], "name a recipe"),
     (
+        "shaping discount unlike the learner's",
+        ["train", "rocket_gimbal_ddpg", "env.task_kwargs={reward: potential, discount: 0.9}"],
+        "env.task_kwargs.discount (0.9) must equal loss.gamma",
+    ),
+    (
         "recipe count zero",
         ["train", "rocket_discrete_dqn", "collector.frames_per_batch=0"],
         "collector.frames_per_batch must be >= 1",

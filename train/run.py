@@ -78,11 +78,26 @@ def check(recipe: Any) -> Any:
             "network.cnn_channels, cnn_kernels and cnn_strides need one entry per convolution, "
             f"got {', '.join(str(len(c)) for c in convolutions)}"
         )
+    _check_shaping_discount(recipe)
     try:
         evaluation.check_arguments(recipe.eval.episodes, recipe.eval.seed)
     except evaluation.EvaluationError as error:
         raise RecipeError(f"eval: {error}") from None
     return recipe
+
+
+def _check_shaping_discount(recipe: Any) -> None:
+    """A potential-shaped reward leaves the optimum unchanged only at the learner's discount."""
+    kwargs = recipe.env.task_kwargs
+    if kwargs.get("reward") != "potential":
+        return
+    domain, name = tasks.split_name(recipe.env.task)
+    discount = kwargs.get("discount", tasks.variant(domain, name).config.discount)
+    if discount != recipe.loss.gamma:
+        raise RecipeError(
+            f"env.task_kwargs.discount ({discount}) must equal loss.gamma ({recipe.loss.gamma}): "
+            "reward=potential's shaping keeps the best policy only at the learner's discount"
+        )
 
 
 def load_recipe(recipe: str, overrides: Sequence[str] = ()) -> tuple[str, Any]:
