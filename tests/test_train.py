@@ -78,6 +78,7 @@ def _one_line_error(capsys, argv, expected):
 
 REQUIRED_RECIPES = (
     "ship_landing_vertical_ddpg",
+    "ship_landing_vertical_ddpgfd",
     "ship_landing_full_ddpg",
     "rocket_discrete_dqn",
     "rocket_discrete_double",
@@ -311,8 +312,15 @@ def _state(learner):
     return {**tensors, **optim}, packed
 
 
-@pytest.mark.parametrize("recipe", ["rocket_gimbal_ddpg", "rocket_discrete_per"])
-def test_updates_split_by_a_checkpoint_equal_updates_straight(recipe, tmp_path, capsys):
+_TD3 = ["loss.td3=true", "demonstrations.episodes=0", "demonstrations.bc_weight=0"]
+
+
+@pytest.mark.parametrize(
+    "recipe, overrides",
+    [("rocket_gimbal_ddpg", []), ("rocket_gimbal_ddpg", _TD3), ("rocket_discrete_per", [])],
+    ids=["ddpg", "td3", "dqn-per"],
+)
+def test_updates_split_by_a_checkpoint_equal_updates_straight(recipe, overrides, tmp_path, capsys):
     """K updates from a checkpoint == K/2, checkpoint, restore into new objects, K/2 (CPU).
 
     Covers what a checkpoint must carry for this: networks and targets, optimizers, the torch
@@ -321,7 +329,7 @@ def test_updates_split_by_a_checkpoint_equal_updates_straight(recipe, tmp_path, 
     episodes (seeded seed + frames) instead of continuing the ones cut off.
     """
     folder = tmp_path / "run"
-    assert cli.main(["train", recipe, *_tiny(recipe), "--out", str(folder)]) == 0
+    assert cli.main(["train", recipe, *_tiny(recipe), *overrides, "--out", str(folder)]) == 0
     capsys.readouterr()
     half = tmp_path / "half"
     shutil.copytree(folder, half)
@@ -347,6 +355,28 @@ def test_updates_split_by_a_checkpoint_equal_updates_straight(recipe, tmp_path, 
         assert torch.equal(value, got[name]), name
     first, _ = _state(_restored(folder)[1])
     assert any(not torch.equal(first[k], expected[k]) for k in first)  # the updates did change it
+
+
+def test_td3_trains_twin_critics_and_delays_its_actor(tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    argv = [
+        "train",
+        "rocket_gimbal_ddpg",
+        *_tiny("rocket_gimbal_ddpg"),
+        *_TD3,
+        "loss.policy_delay=3",
+    ]
+    assert cli.main([*argv, "--out", str(run_dir)]) == 0
+    capsys.readouterr()
+    tensors, _ = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
+    assert tensors["loss.qvalue_network_params.module.head.weight"].shape[0] == 2  # twins
+    critic_updates = int(tensors["updates.updates"])
+    assert critic_updates > 0
+    actor_steps = [float(v) for _, v in _scalars(run_dir, "train/loss_actor")]
+    assert len(actor_steps) >= 1  # the actor was updated, every third critic update
+    step = [k for k in tensors if k.startswith("optim.") and k.endswith(".step")]
+    counts = sorted(int(tensors[k].reshape(-1)[0]) for k in step)
+    assert counts[0] == critic_updates // 3 and counts[-1] == critic_updates
 
 
 def test_a_finished_run_folder_is_not_overwritten(tmp_path, capsys):

@@ -8,6 +8,11 @@ target) after every update); exploration adds Ornstein-Uhlenbeck (`exploration.n
 reset at each episode start through InitTracker) or Gaussian noise, annealed from `sigma` to
 `sigma_end`. TD targets bootstrap unless `terminated`. TorchRL's DDPGLoss and SoftUpdate.
 
+TD3 (`loss.td3`, Fujimoto, van Hoof and Meger 2018) swaps in TorchRL's TD3Loss: twin critics
+whose smaller target value is bootstrapped, target-policy smoothing (clipped Gaussian noise
+on the target actor's action) and an actor and target update every `policy_delay` critic
+updates.
+
 Demonstrations (`demonstrations.episodes`, DDPGfD: Vecerik et al. 2017): episodes of the task's
 baseline controller recorded into the replay buffer before training and never overwritten;
 with `bc_weight` the actor's loss adds that weight times the behaviour-cloning error on the
@@ -31,7 +36,7 @@ from torchrl.modules import (
     TanhModule,
     ValueOperator,
 )
-from torchrl.objectives import DDPGLoss, SoftUpdate
+from torchrl.objectives import DDPGLoss, SoftUpdate, TD3Loss
 
 from mjland import policies
 from mjland.train import envs, loop, replay
@@ -73,11 +78,15 @@ class Exploration:
 
 @dataclasses.dataclass
 class Loss:
-    """TorchRL's DDPGLoss and its soft target updates."""
+    """TorchRL's DDPGLoss (or TD3Loss) and its soft target updates."""
 
     gamma: float = doc(0.99, "discount", low=0, high=1)
     tau: float = doc(0.005, "soft target update rate", above=0, high=1)
     loss_function: Literal["l2", "smooth_l1"] = doc("l2", "critic loss")
+    td3: bool = doc(False, "TD3: twin critics, target-policy smoothing, delayed actor updates")
+    policy_noise: float = doc(0.2, "td3: target-policy smoothing noise", low=0)
+    noise_clip: float = doc(0.5, "td3: clip of that noise", low=0)
+    policy_delay: int = doc(2, "td3: critic updates per actor and target update", low=1)
 
 
 @dataclasses.dataclass
@@ -211,17 +220,15 @@ class Learner:
         self.critic = ValueOperator(critic_network, in_keys=[*self.keys, "action"]).to(device)
         self.exploration = make_exploration(cfg.exploration, action_spec).to(device)
         self.policy = TensorDictSequential(self.actor, self.exploration)
-        self.loss = DDPGLoss(
-            actor_network=self.actor,
-            value_network=self.critic,
-            loss_function=cfg.loss.loss_function,
-            delay_actor=True,
-            delay_value=True,
-        ).to(device)
+        self.loss = make_loss(cfg.loss, self.actor, self.critic, action_spec).to(device)
         self.loss.make_value_estimator(gamma=cfg.loss.gamma)
         self.target = SoftUpdate(self.loss, tau=cfg.loss.tau)
+        critic_params = self.loss.qvalue_network_params if cfg.loss.td3 else None
+        if critic_params is None:
+            critic_params = self.loss.value_network_params
         self.actor_params = list(self.loss.actor_network_params.flatten_keys().values())
-        self.critic_params = list(self.loss.value_network_params.flatten_keys().values())
+        self.critic_params = list(critic_params.flatten_keys().values())
+        self.counter = UpdateCounter()
         optim = cfg.optim
         self.optimizers = {
             "actor": torch.optim.Adam(
@@ -232,6 +239,8 @@ class Learner:
             ),
         }
         self.modules = {"loss": self.loss, "exploration": self.exploration}
+        if cfg.loss.td3:
+            self.modules["updates"] = self.counter
         self.action = {"kind": "continuous", "low": low.tolist(), "high": high.tolist()}
         self.stored = envs.transition_keys(run.task)
 
@@ -267,6 +276,8 @@ class Learner:
         """One step of both networks: critic TD loss + actor loss (+ behaviour cloning)."""
         cfg = self.run.cfg
         sample = sample.to(self.run.device)
+        if cfg.loss.td3:
+            return self._td3_update(sample, buffer)
         out = self.loss(sample)
         total = out["loss_value"] + out["loss_actor"]
         parts = {}
@@ -290,6 +301,61 @@ class Learner:
         replay.update_priorities(buffer, sample, sample["td_error"].sqrt(), 0.0)
         value, actor_loss = float(out["loss_value"].detach()), float(out["loss_actor"].detach())
         return {"train/loss": value, "train/loss_actor": actor_loss, **parts}
+
+    def _td3_update(self, sample: TensorDictBase, buffer: Any) -> dict[str, float]:
+        """One critic step; every `policy_delay` of them, an actor and target step too."""
+        cfg = self.run.cfg
+        value_loss, metadata = self.loss.value_loss(sample)
+        self._step("critic", value_loss, self.critic_params)
+        self.counter.updates += 1
+        parts = {"train/loss": float(value_loss.detach())}
+        if int(self.counter.updates) % cfg.loss.policy_delay == 0:
+            actor_loss, _ = self.loss.actor_loss(sample)
+            self._step("actor", actor_loss, self.actor_params)
+            self.target.step()
+            parts["train/loss_actor"] = float(actor_loss.detach())
+        td_error = metadata["td_error"].max(dim=0).values  # the twins' larger squared error
+        replay.update_priorities(buffer, sample, td_error.sqrt(), 0.0)
+        return parts
+
+    def _step(self, name: str, loss: torch.Tensor, params: list[torch.Tensor]) -> None:
+        optimizer = self.optimizers[name]
+        optimizer.zero_grad()
+        loss.backward()
+        if self.run.cfg.optim.grad_clip > 0:
+            torch.nn.utils.clip_grad_norm_(params, self.run.cfg.optim.grad_clip)
+        optimizer.step()
+
+
+class UpdateCounter(torch.nn.Module):
+    """The critic updates so far (TD3's delay), a buffer so that checkpoints carry it."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.register_buffer("updates", torch.zeros((), dtype=torch.int64))
+
+
+def make_loss(cfg: Loss, actor: Any, critic: Any, action_spec: Any) -> torch.nn.Module:
+    """Returns TorchRL's DDPGLoss, or its TD3Loss (twin critics) with `loss.td3`."""
+    if cfg.td3:
+        return TD3Loss(
+            actor_network=actor,
+            qvalue_network=critic,
+            action_spec=action_spec,
+            num_qvalue_nets=2,
+            policy_noise=cfg.policy_noise,
+            noise_clip=cfg.noise_clip,
+            loss_function=cfg.loss_function,
+            delay_actor=True,
+            delay_qvalue=True,
+        )
+    return DDPGLoss(
+        actor_network=actor,
+        value_network=critic,
+        loss_function=cfg.loss_function,
+        delay_actor=True,
+        delay_value=True,
+    )
 
 
 def main(run: Run) -> dict[str, Any]:

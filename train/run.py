@@ -79,6 +79,12 @@ def check(recipe: Any) -> Any:
             f"got {', '.join(str(len(c)) for c in convolutions)}"
         )
     _check_shaping_discount(recipe)
+    demonstrations = getattr(recipe, "demonstrations", None)
+    if getattr(recipe.loss, "td3", False) and demonstrations and demonstrations.bc_weight > 0:
+        raise RecipeError(
+            "loss.td3 takes no behaviour cloning (demonstrations.bc_weight must be 0): its "
+            "delayed actor updates and twin critics are DDPG's own here"
+        )
     try:
         evaluation.check_arguments(recipe.eval.episodes, recipe.eval.seed)
     except evaluation.EvaluationError as error:
