@@ -78,7 +78,6 @@ def _one_line_error(capsys, argv, expected):
 
 REQUIRED_RECIPES = (
     "ship_landing_vertical_ddpg",
-    "ship_landing_vertical_ddpgfd",
     "ship_landing_full_ddpg",
     "rocket_discrete_dqn",
     "rocket_discrete_double",
