@@ -356,6 +356,34 @@ def test_updates_split_by_a_checkpoint_equal_updates_straight(recipe, overrides,
     assert any(not torch.equal(first[k], expected[k]) for k in first)  # the updates did change it
 
 
+def test_auto_input_statistics_are_measured_once_stored_and_restored(tmp_path, capsys):
+    """network.input_scales=auto: (x - mean) / std from TorchRL's ObservationNorm over random
+    steps, frozen into the network spec; the shipped policy and a resume use the same."""
+    overrides = [*_tiny("rocket_gimbal_ddpg"), "network.input_scales=auto"]
+    _, cfg = run.load_recipe("rocket_gimbal_ddpg", overrides)
+    first = envs.input_statistics(cfg.env, cfg.seed)
+    assert first == envs.input_statistics(cfg.env, cfg.seed)  # the seed alone decides them
+    assert first != envs.input_statistics(cfg.env, cfg.seed + 1)
+    mean, std = first["rocket"]
+    assert len(mean) == len(std) == 6 and min(std) >= 1e-3
+    run_dir = tmp_path / "run"
+    assert cli.main(["train", "rocket_gimbal_ddpg", *overrides, "--out", str(run_dir)]) == 0
+    _, metadata = policies.load_checkpoint(run_dir / "policy.safetensors")
+    inputs = {entry[0]: entry for entry in metadata["policy"]["network"]["inputs"]}
+    key, shape, scale, offset = inputs["rocket"]
+    assert offset == pytest.approx(mean) and scale == pytest.approx([1 / s for s in std])
+    spec = {"inputs": [["x", [2], [2.0, 0.5], [1.0, -1.0]]], "hidden": [], "outputs": 1}
+    shifted = policies.build_network(spec)
+    plain = policies.build_network({**spec, "inputs": [["x", [2], 1.0]]})
+    plain.load_state_dict(shifted.state_dict())
+    x = torch.tensor([[3.0, 1.0]])
+    assert torch.equal(shifted(x), plain(torch.tensor([[(3.0 - 1.0) * 2.0, (1.0 + 1.0) * 0.5]])))
+    assert cli.main(["train", "--resume", str(run_dir), "collector.total_frames=256"]) == 0
+    capsys.readouterr()
+    _, resumed = policies.load_checkpoint(run_dir / "policy.safetensors")
+    assert resumed["policy"]["network"]["inputs"] == metadata["policy"]["network"]["inputs"]
+
+
 def test_td3_trains_twin_critics_and_delays_its_actor(tmp_path, capsys):
     run_dir = tmp_path / "run"
     argv = [

@@ -62,7 +62,9 @@ class Network:
         [256, 256], "critic hidden layer sizes (or a preset V1-V4)", low=1
     )
     activation: Literal["relu", "tanh", "elu"] = doc("relu", "hidden activation")
-    input_scales: dict = doc({}, "factor per observation key, e.g. {relative_height: 0.07}")
+    input_scales: dict | Literal["auto"] = doc(
+        {}, "factor per observation key, e.g. {relative_height: 0.07}, or auto (mean / std)"
+    )
 
 
 @dataclasses.dataclass
@@ -131,7 +133,7 @@ class DDPGRecipe(Recipe):
 def network_specs(run: Run, action_size: int) -> tuple[dict, dict]:
     """Returns the (actor, critic) network specs for mjland.policies.build_network."""
     cfg = run.cfg.network
-    inputs = envs.network_inputs(run.task, cfg.input_scales)
+    inputs = envs.run_inputs(run, cfg.input_scales)
     actor = {
         "inputs": inputs,
         "hidden": hidden_sizes(cfg.actor_hidden),

@@ -46,7 +46,9 @@ class Network:
         "V4", "hidden layer sizes, or a preset V1-V4 (the rocket paper)", low=1
     )
     activation: Literal["relu", "tanh", "elu"] = doc("relu", "hidden activation")
-    input_scales: dict = doc({}, "factor per observation key, e.g. {pad: [0.2, 1.0]}")
+    input_scales: dict | Literal["auto"] = doc(
+        {}, "factor per observation key, e.g. {pad: [0.2, 1.0]}, or auto (mean / std)"
+    )
     dueling: bool = doc(False, "dueling head: Q = V + A - mean(A)")
     cnn_channels: list[int] = doc([32, 64, 64], "images: channels of each convolution", low=1)
     cnn_kernels: list[int] = doc([8, 4, 3], "images: kernel size of each convolution", low=1)
@@ -120,7 +122,7 @@ def network_spec(run: Run, num_actions: int) -> dict[str, Any]:
     """Returns the Q network's spec (mjland.policies.build_network) for a run."""
     cfg = run.cfg.network
     return {
-        "inputs": envs.network_inputs(run.task, cfg.input_scales),
+        "inputs": envs.run_inputs(run, cfg.input_scales),
         "cnn": {
             "channels": cfg.cnn_channels,
             "kernels": cfg.cnn_kernels,

@@ -13,6 +13,7 @@ from torchrl.envs import (
     Compose,
     DoubleToFloat,
     InitTracker,
+    ObservationNorm,
     RewardScaling,
     RewardSum,
     TransformedEnv,
@@ -23,6 +24,8 @@ from mjland.envs.torchrl_env import make_torchrl
 from mjland.train.config import Env, RecipeError, Run
 
 _DEMO_SEED_OFFSET = 2**29  # (-) demonstration episodes use seed + 2**29 + i: still >= 2**30
+_STATISTICS_STEPS = 256  # (control steps) of random actions in every world, for input statistics
+_MIN_SPREAD = 1e-3  # (-) the smallest standard deviation an input is divided by
 
 
 @functools.cache
@@ -38,14 +41,23 @@ def observation_specs(task: str) -> dict[str, Any]:
     return specs
 
 
-def network_inputs(task: str, scales: Mapping[str, Any] | None = None) -> list[list[Any]]:
-    """Returns [[key, shape, scale], ...] for a Network: images scaled by 1 / their maximum.
+def network_inputs(
+    task: str,
+    scales: Mapping[str, Any] | str | None = None,
+    statistics: Mapping[str, tuple[list[float], list[float]]] | None = None,
+) -> list[list[Any]]:
+    """Returns [[key, shape, scale], ...] (or [key, shape, scale, offset]) for a Network.
 
-    `scales` (a recipe's network.input_scales) sets the factor of named keys, so that inputs
-    of metres and metres per second enter the network at order one; the factors are part of
-    the network spec, so the shipped policy applies them too.
+    Images are scaled by 1 / their maximum. `scales` (a recipe's network.input_scales) sets
+    the factor of named keys, so that inputs of metres and metres per second enter the
+    network at order one. `scales="auto"` takes every vector input's (mean, standard
+    deviation) from `statistics` (input_statistics) instead: the network then feeds
+    (x - mean) / std. Either way the factors are part of the network spec, so the shipped
+    policy applies the same ones.
     """
     specs = observation_specs(task)
+    if scales == "auto":
+        return [_normalised(key, spec, (statistics or {}).get(key)) for key, spec in specs.items()]
     unknown = sorted(set(scales or {}) - set(specs))
     if unknown:
         raise RecipeError(
@@ -54,9 +66,7 @@ def network_inputs(task: str, scales: Mapping[str, Any] | None = None) -> list[l
         )
     inputs = []
     for key, spec in specs.items():
-        scale = 1.0
-        if len(spec.shape) >= 2 and hasattr(spec, "maximum"):
-            scale = 1.0 / float(np.max(spec.maximum))
+        scale = _image_scale(spec)
         scale = (scales or {}).get(key, scale)
         if isinstance(scale, list):
             if len(spec.shape) != 1 or len(scale) != spec.shape[0]:
@@ -71,6 +81,56 @@ def network_inputs(task: str, scales: Mapping[str, Any] | None = None) -> list[l
             raise RecipeError(f"network.input_scales.{key} must be a number or a list of them")
         inputs.append([key, list(spec.shape), scale])
     return inputs
+
+
+def _image_scale(spec: Any) -> float:
+    if len(spec.shape) >= 2 and hasattr(spec, "maximum"):
+        return 1.0 / float(np.max(spec.maximum))
+    return 1.0
+
+
+def _normalised(key: str, spec: Any, stats: tuple[list[float], list[float]] | None) -> list:
+    if len(spec.shape) >= 2 or stats is None:
+        return [key, list(spec.shape), _image_scale(spec)]
+    mean, std = stats
+    return [key, list(spec.shape), [1.0 / s for s in std], [float(m) for m in mean]]
+
+
+def run_inputs(run: Run, scales: Mapping[str, Any] | str) -> list[list[Any]]:
+    """Returns a run's network inputs: `scales="auto"` measures the statistics once, and a
+    resumed run keeps the ones its checkpoint was trained with."""
+    if scales != "auto":
+        return network_inputs(run.task, scales)
+    if run.resumed:
+        return run.resumed["metadata"]["policy"]["network"]["inputs"]
+    return network_inputs(run.task, "auto", input_statistics(run.cfg.env, run.cfg.seed))
+
+
+def input_statistics(env: Env, seed: int) -> dict[str, tuple[list[float], list[float]]]:
+    """Returns each vector observation's (mean, std) per element over random-action steps.
+
+    TorchRL's ObservationNorm.init_stats on the recipe's training env: 256 control steps of
+    uniformly random actions in every world (episodes reset as they end), under their own
+    torch seed so that the figures depend on `seed` alone. Spreads below 1e-3 (a constant
+    input) are raised to it.
+    """
+    specs = observation_specs(env.task)
+    keys = [key for key, spec in specs.items() if len(spec.shape) < 2]
+    statistics = {}
+    with torch.random.fork_rng():
+        torch.manual_seed(seed)
+        base = make_env(env, seed)
+        try:
+            for key in keys:
+                norm = ObservationNorm(in_keys=[key], standard_normal=True)
+                transformed = TransformedEnv(base, norm)
+                norm.init_stats(num_iter=_STATISTICS_STEPS, reduce_dim=(0, 1), cat_dim=1)
+                std = torch.clamp(norm.scale.reshape(-1), min=_MIN_SPREAD)
+                statistics[key] = (norm.loc.reshape(-1).tolist(), std.tolist())
+                transformed.close(raise_if_closed=False)
+        finally:
+            base.close(raise_if_closed=False)
+    return statistics
 
 
 def transition_keys(task: str) -> list[Any]:

@@ -69,12 +69,12 @@ def _input_scale(scale: Any, shape: Sequence[int]) -> float | tuple[float, ...]:
 class Network(torch.nn.Module):
     """Inputs in spec order -> CNN torsos (images) + flattened scalars -> MLP -> head.
 
-    spec = {"inputs": [[key, shape, scale], ...], "cnn": {"channels", "kernels",
+    spec = {"inputs": [[key, shape, scale(, offset)], ...], "cnn": {"channels", "kernels",
     "strides"} or None, "hidden": [...], "activation": "relu", "head": "linear" |
     "dueling", "outputs": int}. Inputs of two or more dimensions are images (H, W) or
     (H, W, C), multiplied by `scale` (e.g. 1 / far clip) and fed to their own CNN; the
-    others are flattened, scaled (a number, or one per element of a vector input) and
-    concatenated beside the CNN features. The dueling
+    others are flattened, shifted by `offset` when given, scaled (a number, or one per element
+    of a vector input) and concatenated beside the CNN features. The dueling
     head is Q = V + A - mean(A) (the counter-drone paper's 'avg'). Any leading batch
     dimensions are kept; float64 inputs are cast to float32.
     """
@@ -83,8 +83,12 @@ class Network(torch.nn.Module):
         super().__init__()
         self.spec = dict(spec)
         self.inputs = [
-            (str(k), [int(d) for d in shape], _input_scale(s, shape))
-            for k, shape, s in spec["inputs"]
+            (str(entry[0]), [int(d) for d in entry[1]], _input_scale(entry[2], entry[1]))
+            for entry in spec["inputs"]
+        ]
+        # An optional fourth entry per input is the offset subtracted before scaling.
+        self.offsets = [
+            _input_scale(entry[3], entry[1]) if len(entry) > 3 else 0.0 for entry in spec["inputs"]
         ]
         activation = spec.get("activation", "relu")
         self.cnns = torch.nn.ModuleList()
@@ -113,9 +117,13 @@ class Network(torch.nn.Module):
 
     def forward(self, *tensors: Any) -> Any:
         parts, cnns, lead = [], iter(self.cnns), None
-        for tensor, (_, shape, scale) in zip(tensors, self.inputs, strict=True):
+        for tensor, (_, shape, scale), offset in zip(
+            tensors, self.inputs, self.offsets, strict=True
+        ):
             lead = tensor.shape[: tensor.dim() - len(shape)]
             x = tensor.reshape(-1, *shape).float()
+            if offset != 0.0:
+                x = x - (offset if isinstance(offset, float) else x.new_tensor(offset))
             x = x * (scale if isinstance(scale, float) else x.new_tensor(scale))
             if len(shape) >= 2:
                 x = x.unsqueeze(1) if len(shape) == 2 else x.permute(0, 3, 1, 2)
