@@ -183,7 +183,8 @@ def test_dqfd_keeps_its_demonstrations_through_training(tmp_path, capsys):
     extra = ["dqfd.enabled=true", "loss.n_steps=10", *_TINY_DQFD]
     assert cli.main(["train", recipe, *_tiny(recipe), *extra, "--out", str(run_dir)]) == 0
     capsys.readouterr()
-    _assert_demonstrations_kept(run_dir, collected=192)
+    # 192 frames collected; the last n - 1 = 9 steps of each of the 4 worlds wait for a batch.
+    _assert_demonstrations_kept(run_dir, collected=192 - 9 * 4)
     assert _scalars(run_dir, "pretrain/loss_margin")
     margins = _scalars(run_dir, "train/loss_margin")
     assert margins and all(math.isfinite(v) and v >= 0 for _, v in margins)
@@ -529,6 +530,26 @@ def test_nstep_returns_stop_at_a_terminal_and_carry_its_flag():
     torch.testing.assert_close(
         nstep["reward"].reshape(-1), torch.tensor([1.75, 1.75, 1.5, 1.0, 1.5, 1.0])
     )
+
+
+def test_nstep_windows_run_on_across_collector_batches():
+    """Split one stretch of experience into two batches: the windows come out as unsplit."""
+    whole = _episode_batch(terminal_at=9, steps=10, worlds=2)
+    traj = torch.zeros(2, 10, dtype=torch.int64) + torch.arange(2)[:, None]
+    expected = dqn.add_nstep(whole.clone(), ["x"], gamma=0.5, n=3)
+    windows = dqn.NStepWindows(["x"], gamma=0.5, n=3)
+    first = windows(whole[:, :5], traj[:, :5])
+    assert first.shape == (2 * 3,)  # the last two steps per world wait
+    second = windows(whole[:, 5:], traj[:, 5:])
+    got = torch.cat([first.reshape(2, 3), second.reshape(2, 5)], dim=1)  # steps 0 to 7
+    for key in ("reward", "steps", "x", "terminated"):
+        assert torch.equal(got["nstep", key], expected["nstep", key][:, :8]), key
+    assert got["nstep", "steps"][:, 3:5].flatten().tolist() == [3, 3, 3, 3]  # past the boundary
+    # A batch of other worlds (another worker) does not continue the waiting tail.
+    fresh = dqn.NStepWindows(["x"], gamma=0.5, n=3)
+    fresh(whole[:, :5], traj[:, :5])
+    other = fresh(whole[:, :5], traj[:, :5] + 10)
+    assert other.shape == (2 * 3,) and len(fresh.pending) == 2
 
 
 def test_demonstrations_are_never_evicted(tmp_path):

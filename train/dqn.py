@@ -210,6 +210,53 @@ def add_nstep(data: TensorDictBase, keys: list[str], gamma: float, n: int) -> Te
     return data.squeeze(0) if flat else data
 
 
+class NStepWindows:
+    """n-step targets that see past collector batch boundaries.
+
+    Each batch's last n-1 steps per world wait for the next batch of the same worlds (the
+    one whose first trajectory ids continue theirs, or whose worlds ended at the boundary),
+    so that their windows run on into it; they are returned, complete, with that batch. A
+    tail that no batch continues (the run stopped, a worker was replaced) is returned with
+    the windows it has once `limit` tails wait.
+    """
+
+    def __init__(self, keys: list[str], gamma: float, n: int, limit: int = 8) -> None:
+        self.keys, self.gamma, self.n, self.limit = keys, gamma, n, limit
+        self.pending: list[TensorDictBase] = []
+
+    def __call__(self, data: TensorDictBase, traj_ids: torch.Tensor) -> TensorDictBase:
+        """Returns the transitions whose windows are complete, flat, with ("nstep", ...)."""
+        hold = self.n - 1
+        data = data.clone(False)
+        data["traj_ids"] = traj_ids.reshape(*data.shape)
+        if data.ndim == 1:  # one world
+            data = data.unsqueeze(0)
+        ready = []
+        for index, tail in enumerate(self.pending):
+            if self._continues(tail, data):
+                data = torch.cat([self.pending.pop(index), data], dim=1)
+                break
+        if len(self.pending) >= self.limit:
+            ready.append(self._windows(self.pending.pop(0)))
+        if hold < 1 or data.shape[1] <= hold:
+            ready.append(self._windows(data))
+        else:
+            ready.append(self._windows(data)[:, :-hold])
+            self.pending.append(data[:, -hold:].exclude("nstep"))
+        return torch.cat([d.reshape(-1) for d in ready]).exclude("traj_ids")
+
+    def _windows(self, data: TensorDictBase) -> TensorDictBase:
+        return add_nstep(data, self.keys, self.gamma, self.n)
+
+    @staticmethod
+    def _continues(tail: TensorDictBase, data: TensorDictBase) -> bool:
+        if tail.shape[0] != data.shape[0]:
+            return False
+        ended = tail["next", "done"][:, -1].reshape(-1)
+        same = tail["traj_ids"][:, -1] == data["traj_ids"][:, 0]
+        return bool((same | ended).all())
+
+
 def nstep_view(sample: TensorDictBase, keys: list[str]) -> TensorDict:
     """Returns the n-step transitions of a sample in DQNLoss's layout (steps_to_next_obs)."""
     nstep = sample["nstep"]
@@ -271,6 +318,7 @@ class Learner:
         self.modules = {"loss": self.loss, "exploration": self.greedy}
         self.action = {"kind": "discrete"}
         self.nstep = cfg.loss.n_steps > 1 or cfg.dqfd.enabled
+        self.windows = NStepWindows(self.keys, cfg.loss.gamma, cfg.loss.n_steps)
         self.bonus = cfg.dqfd.priority_bonus if cfg.dqfd.enabled else 0.0
         self.stored = envs.transition_keys(run.task)
 
@@ -301,15 +349,16 @@ class Learner:
         """Returns the replay buffer's view of a collected batch: flat, no outcome keys.
 
         Actions are stored in the env spec's dtype, as demonstrations are (the greedy module's
-        one-hot comes out int64 whatever the spec).
+        one-hot comes out int64 whatever the spec). With n-step returns a batch's last n-1
+        steps per world come with the next batch, their windows complete (NStepWindows).
         """
         data = batch.select(*self.stored).clone()
         data["action"] = data["action"].to(self.action_spec.dtype)
         if self.nstep:
-            loss = self.run.cfg.loss
-            data = add_nstep(data, self.keys, loss.gamma, loss.n_steps)
+            data = self.windows(data, batch["collector", "traj_ids"])
+        data = data.reshape(-1)
         data["demo"] = torch.zeros(*data.shape, 1, dtype=torch.bool)
-        return data.reshape(-1)
+        return data
 
     def explored(self, frames: int) -> dict[str, float]:
         """Anneals epsilon; returns it."""
