@@ -532,6 +532,29 @@ def test_nstep_returns_stop_at_a_terminal_and_carry_its_flag():
     )
 
 
+def _held_greedy(hold, eps, worlds):
+    from torchrl.data import OneHot
+
+    module = dqn.HeldEGreedyModule(OneHot(5), hold=hold, eps_init=eps, eps_end=eps)
+    greedy = torch.nn.functional.one_hot(torch.zeros(worlds, dtype=torch.int64), 5)
+    return module, lambda: module(TensorDict({"action": greedy.clone()}, [worlds]))["action"]
+
+
+def test_held_exploration_keeps_each_random_action_for_its_steps():
+    torch.manual_seed(0)
+    _, act = _held_greedy(hold=4, eps=1.0, worlds=256)
+    actions = torch.stack([act().argmax(-1) for _ in range(12)])  # [time, worlds]
+    for start in (0, 4, 8):  # at eps = 1 every world draws at once and holds for 4 steps
+        assert (actions[start : start + 4] == actions[start]).all()
+    assert (actions[4] != actions[0]).any()  # and draws anew after the hold
+    _, act = _held_greedy(hold=4, eps=0.3, worlds=4096)
+    explored = torch.stack([act().argmax(-1) != 0 for _ in range(40)])[20:]
+    # a random action from 5 repeats the greedy one 1 time in 5: explored ~ 0.3 * 4 / 5
+    assert explored.float().mean().item() == pytest.approx(0.3 * 4 / 5, abs=0.02)
+    _, act = _held_greedy(hold=4, eps=0.0, worlds=64)
+    assert all((act().argmax(-1) == 0).all() for _ in range(8))
+
+
 def test_nstep_windows_run_on_across_collector_batches():
     """Split one stretch of experience into two batches: the windows come out as unsplit."""
     whole = _episode_batch(terminal_at=9, steps=10, worlds=2)

@@ -30,6 +30,8 @@ from typing import Any, Literal
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
+from torchrl.data import Composite
+from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import EGreedyModule, QValueModule
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 
@@ -57,11 +59,15 @@ class Network:
 
 @dataclasses.dataclass
 class Exploration:
-    """Epsilon-greedy, epsilon decaying linearly over `annealing_frames`."""
+    """Epsilon-greedy, epsilon decaying linearly over `annealing_frames`, random actions held
+    for `hold_steps` steps (HeldEGreedyModule)."""
 
     eps_start: float = doc(1.0, "epsilon-greedy: initial epsilon", low=0, high=1)
     eps_end: float = doc(0.05, "epsilon-greedy: final epsilon", low=0, high=1)
     annealing_frames: int = doc(250000, "frames over which epsilon decays linearly", low=0)
+    hold_steps: int = doc(
+        1, "steps each random action is held for (1: plain epsilon-greedy)", low=1
+    )
 
 
 @dataclasses.dataclass
@@ -135,6 +141,46 @@ def network_spec(run: Run, num_actions: int) -> dict[str, Any]:
     }
 
 
+class HeldEGreedyModule(EGreedyModule):
+    """Epsilon-greedy whose random actions are held for `hold` steps.
+
+    A world that is not holding starts a hold with probability p = eps / (hold - eps (hold -
+    1)): one random action from the spec, kept for `hold` steps, after which the greedy
+    action resumes. With that p a fraction eps of the steps explores, as in plain
+    epsilon-greedy, but in runs long enough to move the system: a single random 0.02 s pulse
+    barely turns a rocket, while the same action held for a second does. hold = 1 is
+    TorchRL's EGreedyModule unchanged. The holds live in the acting process and are not
+    checkpointed (a resume starts with none).
+    """
+
+    def __init__(self, spec: Any, hold: int = 1, **kwargs: Any) -> None:
+        super().__init__(spec, **kwargs)
+        self.hold = hold
+        self.held: torch.Tensor | None = None
+        self.left: torch.Tensor | None = None
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if self.hold <= 1 or exploration_type() not in (ExplorationType.RANDOM, None):
+            return super().forward(tensordict)
+        action = tensordict.get(self.action_key)
+        batch = tensordict.shape
+        if self.left is None or self.left.shape != batch:
+            self.left = torch.zeros(batch, dtype=torch.int64, device=action.device)
+            self.held = torch.zeros_like(action)
+        eps = float(self.eps)
+        p = eps / (self.hold - eps * (self.hold - 1))
+        start = (self.left == 0) & (torch.rand(batch, device=action.device) < p)
+        spec = self.spec[self.action_key] if isinstance(self.spec, Composite) else self.spec
+        spec = spec if spec.shape == action.shape else spec.expand(action.shape)
+        rows = start.reshape(*batch, *([1] * (action.ndim - len(batch))))
+        self.held = torch.where(rows, spec.rand().to(action.device), self.held)
+        self.left = torch.where(start, torch.full_like(self.left, self.hold), self.left)
+        exploring = (self.left > 0).reshape(rows.shape)
+        tensordict.set(self.action_key, torch.where(exploring, self.held, action))
+        self.left = (self.left - 1).clamp(min=0)
+        return tensordict
+
+
 def make_policy(
     run: Run, network: torch.nn.Module, keys: list[str], action_spec: Any
 ) -> tuple[TensorDictSequential, EGreedyModule, TensorDictSequential]:
@@ -142,8 +188,9 @@ def make_policy(
     cfg = run.cfg.exploration
     value = TensorDictModule(network, in_keys=keys, out_keys=["action_value"])
     actor = TensorDictSequential(value, QValueModule(action_space=None, spec=action_spec))
-    greedy = EGreedyModule(
+    greedy = HeldEGreedyModule(
         action_spec,
+        hold=cfg.hold_steps,
         eps_init=cfg.eps_start,
         eps_end=cfg.eps_end,
         annealing_num_steps=max(1, cfg.annealing_frames),
