@@ -21,6 +21,8 @@ _REPLAYED = 3  # (episodes) per shipped policy
 _CARD_KEYS = {
     "task",
     "recipe",
+    "algorithm",
+    "demonstrations",
     "frames",
     "training_seeds",
     "shipped_seed",
@@ -89,3 +91,41 @@ def test_card_episodes_replay(path):
     report = evaluation.evaluate(card["task"], policy, episodes=_REPLAYED, seed=evaluated["seed"])
     replayed = "".join("1" if row["success"] else "0" for row in report["per_episode"])
     assert replayed == evaluated["per_episode_success"][:_REPLAYED]
+
+
+def _report(success_rate, **metrics):
+    stats = {name: {"mean": mean, "p95": p95} for name, (mean, p95) in metrics.items()}
+    return {"success_rate": success_rate, "metrics": stats}
+
+
+def test_a_target_holds_only_when_each_of_its_parts_does():
+    pid = _report(0.99, time_to_land_s=(10.0, 14.0))
+    good = _report(0.98, time_to_land_s=(8.0, 9.0), touchdown_vz_rel_mps=(0.5, 0.8))
+    assert release.check_target("ship_landing/vertical", good, pid)["met"]
+    slow = _report(0.99, time_to_land_s=(8.1, 9.0), touchdown_vz_rel_mps=(0.5, 0.7))
+    hard = _report(0.99, time_to_land_s=(6.0, 9.0), touchdown_vz_rel_mps=(0.5, 0.81))
+    missing = _report(1.0, time_to_land_s=(6.0, 9.0))
+    rare = _report(0.97, time_to_land_s=(6.0, 9.0), touchdown_vz_rel_mps=(0.5, 0.7))
+    for report in (slow, hard, missing, rare):
+        assert not release.check_target("ship_landing/vertical", report, pid)["met"]
+    assert release.check_target("intercept/depth_wide", good, pid) == {"target": None, "met": None}
+
+
+@pytest.mark.parametrize(
+    ("recipe", "overrides", "name", "demos"),
+    [
+        ("rocket_discrete_double", [], "Double DQN", False),
+        ("rocket_discrete_per", ["loss.n_steps=3"], "Prioritized DQN, n-step 3", False),
+        ("intercept_state_dqfd", [], "Double DQfD, n-step 10", True),
+        (
+            "rocket_gimbal_ddpg",
+            ["loss.td3=true", "demonstrations.episodes=0", "demonstrations.bc_weight=0"],
+            "TD3",
+            False,
+        ),
+        ("rocket_gimbal_ddpg", [], "DDPGfD", True),
+    ],
+)
+def test_a_card_names_its_algorithm(recipe, overrides, name, demos):
+    _, cfg = run.load_recipe(recipe, overrides)
+    assert release.algorithm(config.to_mapping(cfg)) == {"algorithm": name, "demonstrations": demos}

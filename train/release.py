@@ -32,6 +32,7 @@ import argparse
 import csv
 import io
 import json
+import math
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -119,21 +120,47 @@ _CARD_PANELS = (
 def check_target(task: str, policy: Mapping[str, Any], baseline: Mapping[str, Any]) -> dict:
     """Returns the task's target (its Variant's) and whether the evaluated policy meets it.
 
-    A "faster_than_baseline" metric must have a lower mean than the baseline's on the same
-    episodes; "no_worse_than_baseline" asks for at least the baseline's success rate.
+    Besides the success rate: "of_baseline" maps metrics to the most their mean may be as a
+    fraction of the baseline's mean on the same episodes; "p95_at_most" maps metrics to a
+    bound on their 95th percentile.
     """
     target = dict(tasks.variant(*tasks.split_name(task)).target or {})
     if not target:
         return {"target": None, "met": None}
+
+    def stat(report: Mapping[str, Any], metric: str, name: str) -> float:
+        return report["metrics"].get(metric, {}).get(name, math.nan)  # NaN compares False
+
     met = policy["success_rate"] >= target["success_rate"]
-    metric = target.get("faster_than_baseline")
-    if metric:
-        ours = policy["metrics"].get(metric, {}).get("mean")
-        theirs = baseline["metrics"].get(metric, {}).get("mean")
-        met = met and ours is not None and theirs is not None and ours < theirs
-    if target.get("no_worse_than_baseline"):
-        met = met and policy["success_rate"] >= baseline["success_rate"]
+    for metric, ratio in target.get("of_baseline", {}).items():
+        met = met and stat(policy, metric, "mean") <= ratio * stat(baseline, metric, "mean")
+    for metric, bound in target.get("p95_at_most", {}).items():
+        met = met and stat(policy, metric, "p95") <= bound
     return {"target": target, "met": bool(met)}
+
+
+def algorithm(config: Mapping[str, Any]) -> dict[str, Any]:
+    """Returns a run config's algorithm by name (e.g. "Double DQN, n-step 3", "TD3") and
+    whether it learned from demonstrations."""
+    if config["algorithm"] == "ddpg":
+        demos = int(config.get("demonstrations", {}).get("episodes", 0)) > 0
+        name = "TD3" if config.get("loss", {}).get("td3") else "DDPG"
+        return {"algorithm": name + ("fD" if demos else ""), "demonstrations": demos}
+    loss, dqfd = config.get("loss", {}), config.get("dqfd", {})
+    demos = bool(dqfd.get("enabled"))
+    switches = [
+        label
+        for label, on in (
+            ("Double", loss.get("double")),
+            ("Dueling", config.get("network", {}).get("dueling")),
+            ("Prioritized", config.get("replay_buffer", {}).get("prioritized")),
+        )
+        if on
+    ]
+    name = " ".join([*switches, "DQfD" if demos else "DQN"])
+    if int(loss.get("n_steps", 1)) > 1:
+        name += f", n-step {loss['n_steps']}"
+    return {"algorithm": name, "demonstrations": demos}
 
 
 def _evaluate_run(task: str, run_dir: Path, episodes: int, seed: int) -> dict[str, Any]:
@@ -215,6 +242,7 @@ def _card(
     card = {
         "task": task,
         "recipe": shipped["recipe_name"],
+        **algorithm(shipped["recipe"]),
         "overrides": recipe_overrides(shipped["recipe_name"], shipped["recipe"]),
         "frames": int(shipped["frames"]),  # when the shipped policy was saved
         "trained_frames": int(shipped["recipe"]["collector"]["total_frames"]),
@@ -299,7 +327,8 @@ def check_card(path: Path, update: bool = False) -> list[str]:
     """Re-evaluates a shipped card's policy and baseline; returns what differs from the card.
 
     Compared: success rates, intervals, outcomes, every metric statistic and each episode's
-    success. With `update`, writes today's fingerprint (and the run's overrides) into the card.
+    success. With `update`, writes today's fingerprint, the run's overrides, its algorithm's
+    name and whether today's target is met into the card.
     """
     card = json.loads(path.read_text())
     task, evaluated = card["task"], card["evaluation"]
@@ -320,6 +349,8 @@ def check_card(path: Path, update: bool = False) -> list[str]:
         card.pop("task_hash_now", None)
         card["fingerprint"] = policy["fingerprint"]
         card["overrides"] = recipe_overrides(card["recipe"], card["recipe_config"])
+        card.update(algorithm(card["recipe_config"]))
+        card.update(check_target(task, evaluated["policy"], evaluated["baseline"]))
         write_text(path, json.dumps(card, indent=2) + "\n")
     return differences
 

@@ -123,6 +123,7 @@ DOMAIN.add(
         Config(images="depth", random_heading=True),
         baseline.InterceptPursuit,
         "`depth` from a uniformly drawn initial heading (the paper's Model-8)",
+        target={"success_rate": 0.85},
     )
 )
 SUITE = DOMAIN.suite

@@ -112,7 +112,7 @@ DOMAIN.add(
         Config(control="gimbal"),
         baseline.RocketGimbalPilot,
         "planar flight with a continuous throttle and the +-15 deg engine gimbal",
-        target={"success_rate": 0.90},
+        target={"success_rate": 0.95},
     )
 )
 DOMAIN.add(
@@ -121,6 +121,7 @@ DOMAIN.add(
         Config(control="gimbal", planar=False),
         baseline.RocketGimbal3dPilot,
         "free flight: throttle, two gimbal axes and the roll RCS",
+        target={"success_rate": 0.85},
         trajectory=("position", 2),  # the altitude
     )
 )

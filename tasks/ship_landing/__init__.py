@@ -90,7 +90,11 @@ DOMAIN.add(
         baseline.VerticalLandingPID,
         "the vehicle descends along z onto a heaving deck (the shipboard DDPG paper's setup)",
         exclude=("wind", "gusts"),
-        target={"success_rate": 0.97, "faster_than_baseline": "time_to_land_s"},
+        target={
+            "success_rate": 0.98,
+            "of_baseline": {"time_to_land_s": 0.8},
+            "p95_at_most": {"touchdown_vz_rel_mps": 0.8},
+        },
     )
 )
 DOMAIN.add(
@@ -99,7 +103,7 @@ DOMAIN.add(
         Config(deck_axes=(1.0, 1.0, 1.0), free_flight=True),
         baseline.FullLandingPID,
         "6-DoF flight on rate commands onto a heaving, pitching and rolling deck, in wind",
-        target={"success_rate": 0.85, "no_worse_than_baseline": True},
+        target={"success_rate": 0.90},
     )
 )
 SUITE = DOMAIN.suite
