@@ -14,7 +14,7 @@ import yaml
 from tensordict import TensorDict
 
 from mjland import cli, policies
-from mjland.train import checkpoints, collect, config, dqn, envs, replay, run
+from mjland.train import checkpoints, collect, config, dqn, envs, ppo, replay, run
 from mjland.train.config import RecipeError, Run, TrainingError
 
 # A few hundred frames and a handful of updates: enough to go through every stage of a run.
@@ -51,6 +51,9 @@ def _tiny(recipe: str) -> list[str]:
     extra = _TINY_DQFD if cfg.algorithm == "dqn" and cfg.dqfd.enabled else []
     if cfg.algorithm == "ddpg" and cfg.demonstrations.episodes:
         extra = _TINY_DDPGFD
+    if cfg.algorithm == "ppo":  # on-policy: no random frames, a buffer of one batch
+        batch = 32 if domain == "intercept" else 64
+        extra = ["collector.init_random_frames=0", f"replay_buffer.size={batch}"]
     return [*_TINY, *_TINY_BY_DOMAIN[domain], *extra]
 
 
@@ -78,6 +81,8 @@ def _one_line_error(capsys, argv, expected):
 
 REQUIRED_RECIPES = (
     "ship_landing_vertical_ddpg",
+    "ship_landing_vertical_sac",
+    "ship_landing_vertical_ppo",
     "ship_landing_full_ddpg",
     "rocket_discrete_dqn",
     "rocket_discrete_double",
@@ -383,6 +388,36 @@ def test_auto_input_statistics_are_measured_once_stored_and_restored(tmp_path, c
     capsys.readouterr()
     _, resumed = policies.load_checkpoint(run_dir / "policy.safetensors")
     assert resumed["policy"]["network"]["inputs"] == metadata["policy"]["network"]["inputs"]
+
+
+def test_sac_tunes_its_temperature(tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    recipe = "ship_landing_vertical_sac"
+    assert cli.main(["train", recipe, *_tiny(recipe), "--out", str(run_dir)]) == 0
+    capsys.readouterr()
+    alphas = [v for _, v in _scalars(run_dir, "train/alpha")]
+    assert alphas[0] == 1.0 and alphas[-1] < 1.0  # 6 updates at lr 3e-4 moved log alpha
+    assert all(math.isfinite(v) for _, v in _scalars(run_dir, "train/entropy"))
+    _, metadata = policies.load_checkpoint(run_dir / "policy.safetensors")
+    assert metadata["policy"]["network"]["head"] == "gaussian"
+
+
+def test_ppo_learns_on_policy_from_whole_batches(tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    recipe = "ship_landing_vertical_ppo"
+    argv = ["train", recipe, *_tiny(recipe), "optim.updates_per_batch=0", "optim.epochs=2"]
+    assert cli.main([*argv, "--out", str(run_dir)]) == 0
+    capsys.readouterr()
+    assert len(_scalars(run_dir, "train/loss")) == 3  # a row per batch of 64 frames
+    _, cfg = run.load_recipe(recipe, argv[2:])
+    assert ppo.updates_per_batch(cfg) == 2 * 4  # 2 epochs x 4 minibatches of 16
+    saved = yaml.safe_load((run_dir / "recipe.yaml").read_text())
+    assert saved["replay_buffer"]["size"] == saved["collector"]["frames_per_batch"]
+    for bad, expected in (
+        ("replay_buffer.size=128", "must equal collector.frames_per_batch"),
+        ("collector.init_random_frames=64", "init_random_frames must be 0"),
+    ):
+        _one_line_error(capsys, [*argv, bad, "--out", str(tmp_path / "bad")], expected)
 
 
 def test_td3_trains_twin_critics_and_delays_its_actor(tmp_path, capsys):

@@ -171,7 +171,7 @@ class Eval:
 class Recipe:
     """What every recipe holds; an algorithm's module subclasses it with its own sections."""
 
-    algorithm: str = doc("", "which loop trains (ddpg, dqn)")
+    algorithm: str = doc("", "which algorithm trains (ddpg, dqn, sac, ppo)")
     seed: int = doc(
         TRAINING_SEED_MIN,
         f"training seed, within [2**30, 3 * 2**30] ({TRAINING_SEED_MIN}, {TRAINING_SEED_MAX})",

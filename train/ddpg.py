@@ -245,6 +245,7 @@ class Learner:
             self.modules["updates"] = self.counter
         self.action = {"kind": "continuous", "low": low.tolist(), "high": high.tolist()}
         self.stored = envs.transition_keys(run.task)
+        self.sampler = None  # the recipe's replay sampler
 
     def demonstrations(self) -> TensorDictBase | None:
         """Returns the baseline's episodes (DDPGfD), or None without demonstrations."""
@@ -364,4 +365,4 @@ def main(run: Run) -> dict[str, Any]:
     """Trains a DDPG run; returns its summary (frames, rates, last evaluation)."""
     loop.quiet_torchrl()
     loop.seed_everything(run.cfg.seed)
-    return loop.train_off_policy(run, Learner(run))
+    return loop.train_loop(run, Learner(run))

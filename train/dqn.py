@@ -368,6 +368,7 @@ class Learner:
         self.windows = NStepWindows(self.keys, cfg.loss.gamma, cfg.loss.n_steps)
         self.bonus = cfg.dqfd.priority_bonus if cfg.dqfd.enabled else 0.0
         self.stored = envs.transition_keys(run.task)
+        self.sampler = None  # the recipe's replay sampler
 
     def demonstrations(self) -> TensorDictBase | None:
         """Returns baseline-controller transitions in the training env's layout (demo = True),
@@ -464,4 +465,4 @@ def main(run: Run) -> dict[str, Any]:
     """Trains a run of the DQN family; returns its summary (frames, rates, last evaluation)."""
     loop.quiet_torchrl()
     loop.seed_everything(run.cfg.seed)
-    return loop.train_off_policy(run, Learner(run))
+    return loop.train_loop(run, Learner(run))

@@ -1,9 +1,10 @@
-"""The one off-policy training loop: collect, store, update, evaluate, keep the best, checkpoint.
+"""The one training loop: collect, store, update, evaluate, keep the best, checkpoint.
 
-An algorithm (mjland.train.ddpg, mjland.train.dqn) provides a `Learner`: its networks, losses
+An algorithm (mjland.train.ddpg, dqn, sac, ppo) provides a `Learner`: its networks, losses
 and optimizers, the exploring policy the collector acts with, how a collected batch becomes
 replay transitions and how a sampled batch updates the networks. The loop does the rest, the
-same for every algorithm:
+same for every algorithm. PPO runs on it on-policy: its buffer holds one batch, which each
+batch replaces, and its sampler draws without replacement.
 
     restore (--resume) -> demonstrations, pre-training -> for each collected batch:
         log episodes -> store -> advance exploration -> updates (after warm-up) -> sync
@@ -48,6 +49,7 @@ class Learner(Protocol):
     network: torch.nn.Module  # the greedy network a shipped policy runs
     network_spec: dict[str, Any]  # its spec (mjland.policies.build_network)
     action: dict[str, Any]  # {"kind": "discrete"} or {"kind": "continuous", "low", "high"}
+    sampler: Any  # the buffer's TorchRL sampler, or None for the recipe's (mjland.train.replay)
 
     def demonstrations(self) -> TensorDictBase | None:
         """Returns baseline transitions to keep in the buffer for good, or None."""
@@ -177,7 +179,7 @@ class _Trainer:
 
     def __init__(self, run: Run, learner: Learner) -> None:
         self.run, self.learner = run, learner
-        self.buffer = replay.make_replay_buffer(run.cfg.replay_buffer)
+        self.buffer = replay.make_replay_buffer(run.cfg.replay_buffer, learner.sampler)
         self.extra: dict[str, Any] = {}
         remove_leftovers(run.dir)  # the temporary files of writes a kill interrupted
         if run.resumed:
@@ -236,8 +238,11 @@ class _Trainer:
         self.extra["pretrained"] = True
 
 
-def train_off_policy(run: Run, learner: Learner) -> dict[str, Any]:
+def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[str, Any]:
     """Trains a run with its learner through the loop; returns its summary.
+
+    `updates`: gradient steps per collected batch (default: the recipe's
+    optim.updates_per_batch).
 
     The summary: frames, frames/s and updates/s of collection with updates (the final
     evaluation left out), the last evaluation report, and the number of updates.
@@ -267,7 +272,7 @@ def train_off_policy(run: Run, learner: Learner) -> dict[str, Any]:
                     frames += batch.numel()
                 logger.log(logger.episodes(batch), frames)
                 if frames >= warmup and len(buffer) >= cfg.replay_buffer.batch_size:
-                    for _ in range(cfg.optim.updates_per_batch):
+                    for _ in range(updates or cfg.optim.updates_per_batch):
                         parts = learner.update(buffer.sample(), buffer)
                         logger.updates += 1
                     check_finite(parts, frames, run)

@@ -59,12 +59,13 @@ class DemonstrationWriter(TensorDictRoundRobinWriter):
         return index
 
 
-def make_replay_buffer(cfg: ReplayBuffer) -> TensorDictReplayBuffer:
+def make_replay_buffer(cfg: ReplayBuffer, sampler: Any = None) -> TensorDictReplayBuffer:
     """Returns the replay buffer: TorchRL's TensorDictReplayBuffer on a LazyTensorStorage,
-    with a PrioritizedSampler when `prioritized` and a writer that keeps demonstrations."""
-    if cfg.prioritized:
+    a writer that keeps demonstrations and `sampler`, by default a PrioritizedSampler when
+    `prioritized` and a uniform one otherwise."""
+    if sampler is None and cfg.prioritized:
         sampler = PrioritizedSampler(cfg.size, alpha=cfg.alpha, beta=cfg.beta, eps=cfg.priority_eps)
-    else:
+    elif sampler is None:
         sampler = RandomSampler()
     return TensorDictReplayBuffer(
         storage=LazyTensorStorage(cfg.size),

@@ -29,7 +29,7 @@ import yaml
 
 from mjland import evaluation, policies, tasks
 from mjland.sim.files import write_text
-from mjland.train import ddpg, dqn
+from mjland.train import ddpg, dqn, ppo, sac
 from mjland.train.config import (
     CONFIG_DIR,
     NETWORK_PRESETS,
@@ -40,8 +40,13 @@ from mjland.train.config import (
     to_mapping,
 )
 
-ALGORITHMS = {"ddpg": ddpg, "dqn": dqn}
-RECIPES = {"ddpg": ddpg.DDPGRecipe, "dqn": dqn.DQNRecipe}
+ALGORITHMS = {"ddpg": ddpg, "dqn": dqn, "sac": sac, "ppo": ppo}
+RECIPES = {
+    "ddpg": ddpg.DDPGRecipe,
+    "dqn": dqn.DQNRecipe,
+    "sac": sac.SACRecipe,
+    "ppo": ppo.PPORecipe,
+}
 
 
 def recipe_names() -> list[str]:

@@ -71,11 +71,14 @@ class Network(torch.nn.Module):
 
     spec = {"inputs": [[key, shape, scale(, offset)], ...], "cnn": {"channels", "kernels",
     "strides"} or None, "hidden": [...], "activation": "relu", "head": "linear" |
-    "dueling", "outputs": int}. Inputs of two or more dimensions are images (H, W) or
+    "dueling" | "gaussian", "outputs": int}. Inputs of two or more dimensions are images (H, W) or
     (H, W, C), multiplied by `scale` (e.g. 1 / far clip) and fed to their own CNN; the
     others are flattened, shifted by `offset` when given, scaled (a number, or one per element
     of a vector input) and concatenated beside the CNN features. The dueling
-    head is Q = V + A - mean(A) (the counter-drone paper's 'avg'). Any leading batch
+    head is Q = V + A - mean(A) (the counter-drone paper's 'avg'). The gaussian head (SAC,
+    PPO) holds a location and a raw scale per output: `forward` gives the location, the
+    greedy action's pre-tanh value, and `loc_scale` both (TorchRL's NormalParamExtractor
+    turns the raw scale into a positive one). Any leading batch
     dimensions are kept; float64 inputs are cast to float32.
     """
 
@@ -106,16 +109,22 @@ class Network(torch.nn.Module):
         self.mlp = build_mlp([width, *hidden], activation, activate_last=True)
         features = hidden[-1] if hidden else width
         outputs = int(spec["outputs"])
-        self.dueling = spec.get("head", "linear") == "dueling"
-        if spec.get("head", "linear") not in ("linear", "dueling"):
-            raise PolicyError(f"unknown head {spec['head']!r}; known: linear, dueling")
+        head = spec.get("head", "linear")
+        if head not in ("linear", "dueling", "gaussian"):
+            raise PolicyError(f"unknown head {head!r}; known: linear, dueling, gaussian")
+        self.dueling, self.gaussian = head == "dueling", head == "gaussian"
         if self.dueling:
             self.value = torch.nn.Linear(features, 1)
             self.advantage = torch.nn.Linear(features, outputs)
         else:
-            self.head = torch.nn.Linear(features, outputs)
+            self.head = torch.nn.Linear(features, 2 * outputs if self.gaussian else outputs)
 
     def forward(self, *tensors: Any) -> Any:
+        out = self.loc_scale(*tensors)
+        return out[..., : out.shape[-1] // 2] if self.gaussian else out
+
+    def loc_scale(self, *tensors: Any) -> Any:
+        """Returns the head's whole output: with the gaussian head, locations then raw scales."""
         parts, cnns, lead = [], iter(self.cnns), None
         for tensor, (_, shape, scale), offset in zip(
             tensors, self.inputs, self.offsets, strict=True
