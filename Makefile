@@ -43,6 +43,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/env_speed.py
 	$(BIN)/python benchmarks/render_speed.py
 	$(BIN)/python benchmarks/train_speed.py
+	$(BIN)/python benchmarks/update_speed.py
 	$(BIN)/python benchmarks/soak.py
 
 clean:

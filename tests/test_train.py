@@ -420,6 +420,22 @@ def test_ppo_learns_on_policy_from_whole_batches(tmp_path, capsys):
         _one_line_error(capsys, [*argv, bad, "--out", str(tmp_path / "bad")], expected)
 
 
+def test_compile_switch_compiles_the_loss_and_leaves_the_checkpoint_as_it_was(tmp_path):
+    """compile=true hands the loss to torch.compile (lazily: nothing compiles here) while the
+    optimizers and the saved state stay those of the plain module."""
+    states = {}
+    for flag in ("false", "true"):
+        started = run.start_run(
+            "rocket_discrete_dqn", [f"compile={flag}"], out=tmp_path / f"compile-{flag}"
+        )
+        learner = dqn.Learner(started)
+        compiled = isinstance(learner.loss_fn, torch._dynamo.eval_frame.OptimizedModule)
+        assert compiled == (flag == "true")
+        assert learner.optimizer.defaults["fused"]
+        states[flag] = learner.loss.state_dict().keys()
+    assert list(states["true"]) == list(states["false"])
+
+
 def test_td3_trains_twin_critics_and_delays_its_actor(tmp_path, capsys):
     run_dir = tmp_path / "run"
     argv = [

@@ -179,6 +179,7 @@ class Recipe:
         high=TRAINING_SEED_MAX,
     )
     device: Literal["cpu", "cuda", "auto"] = doc("auto", "where networks train")
+    compile: bool = doc(False, "torch.compile the losses: faster updates after a minute or so")
     env: Env = section(Env, "the task and its worlds")
     collector: Collector = section(Collector, "collection")
     replay_buffer: ReplayBuffer = section(ReplayBuffer, "replay")

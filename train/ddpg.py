@@ -225,6 +225,9 @@ class Learner:
         self.loss = make_loss(cfg.loss, self.actor, self.critic, action_spec).to(device)
         self.loss.make_value_estimator(gamma=cfg.loss.gamma)
         self.target = SoftUpdate(self.loss, tau=cfg.loss.tau)
+        self.loss_fn = loop.compiled(run, self.loss)
+        self.value_loss = loop.compiled(run, self.loss.value_loss) if cfg.loss.td3 else None
+        self.actor_loss = loop.compiled(run, self.loss.actor_loss) if cfg.loss.td3 else None
         critic_params = self.loss.qvalue_network_params if cfg.loss.td3 else None
         if critic_params is None:
             critic_params = self.loss.value_network_params
@@ -233,12 +236,8 @@ class Learner:
         self.counter = UpdateCounter()
         optim = cfg.optim
         self.optimizers = {
-            "actor": torch.optim.Adam(
-                self.actor_params, lr=optim.actor_lr, weight_decay=optim.weight_decay
-            ),
-            "critic": torch.optim.Adam(
-                self.critic_params, lr=optim.critic_lr, weight_decay=optim.weight_decay
-            ),
+            "actor": loop.adam(self.actor_params, optim.actor_lr, optim.weight_decay),
+            "critic": loop.adam(self.critic_params, optim.critic_lr, optim.weight_decay),
         }
         self.modules = {"loss": self.loss, "exploration": self.exploration}
         if cfg.loss.td3:
@@ -281,7 +280,7 @@ class Learner:
         sample = sample.to(self.run.device)
         if cfg.loss.td3:
             return self._td3_update(sample, buffer)
-        out = self.loss(sample)
+        out = self.loss_fn(sample)
         total = out["loss_value"] + out["loss_actor"]
         parts = {}
         demonstrations = cfg.demonstrations
@@ -308,12 +307,12 @@ class Learner:
     def _td3_update(self, sample: TensorDictBase, buffer: Any) -> dict[str, float]:
         """One critic step; every `policy_delay` of them, an actor and target step too."""
         cfg = self.run.cfg
-        value_loss, metadata = self.loss.value_loss(sample)
+        value_loss, metadata = self.value_loss(sample)
         self._step("critic", value_loss, self.critic_params)
         self.counter.updates += 1
         parts = {"train/loss": float(value_loss.detach())}
         if int(self.counter.updates) % cfg.loss.policy_delay == 0:
-            actor_loss, _ = self.loss.actor_loss(sample)
+            actor_loss, _ = self.actor_loss(sample)
             self._step("actor", actor_loss, self.actor_params)
             self.target.step()
             parts["train/loss_actor"] = float(actor_loss.detach())

@@ -358,9 +358,8 @@ class Learner:
         actor, self.greedy, self.policy = make_policy(run, self.network, self.keys, action_spec)
         loss, self.target = make_loss(run, actor, action_spec)
         self.loss = loss.to(device)
-        self.optimizer = torch.optim.Adam(
-            self.loss.parameters(), lr=cfg.optim.lr, weight_decay=cfg.optim.weight_decay
-        )
+        self.optimizer = loop.adam(self.loss.parameters(), cfg.optim.lr, cfg.optim.weight_decay)
+        self.loss_fn = loop.compiled(run, self.loss)
         self.optimizers = {"q": self.optimizer}
         self.modules = {"loss": self.loss, "exploration": self.greedy}
         self.action = {"kind": "discrete"}
@@ -422,10 +421,10 @@ class Learner:
         cfg, dqfd, keys = self.run.cfg.loss, self.run.cfg.dqfd, self.keys
         if not dqfd.enabled:
             target = nstep_view(sample, keys) if cfg.n_steps > 1 else sample
-            total = self.loss(target)["loss"]
+            total = self.loss_fn(target)["loss"]
             return total, {"train/loss": float(total.detach())}, target["td_error"].sqrt()
-        one_step = self.loss(sample)["loss"]
-        n_step = self.loss(nstep_view(sample, keys))["loss"]
+        one_step = self.loss_fn(sample)["loss"]
+        n_step = self.loss_fn(nstep_view(sample, keys))["loss"]
         action_values = self.network(*(sample[key] for key in keys))
         demo = sample["demo"].reshape(-1).to(action_values.dtype)
         margin = large_margin_loss(action_values, sample["action"], dqfd.margin)

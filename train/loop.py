@@ -121,6 +121,20 @@ def quiet_torchrl() -> None:
     logging.getLogger("torchrl").setLevel(logging.WARNING)
 
 
+def adam(params: Any, lr: float, weight_decay: float = 0.0) -> torch.optim.Adam:
+    """Returns torch's Adam in its fused form (one kernel for all parameters: about half the
+    cost of the per-tensor loop on a CPU)."""
+    return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay, fused=True)
+
+
+def compiled(run: Run, function: Any) -> Any:
+    """Returns `function` (a loss module or method) through torch.compile when the recipe
+    asks for it (`compile`), as TorchRL's own training scripts do, else unchanged. The
+    module's parameters and state stay the uncompiled module's, so checkpoints do not change.
+    """
+    return torch.compile(function) if run.cfg.compile else function
+
+
 def seed_everything(seed: int) -> None:
     """Seeds what training draws from: torch (exploration, replay sampling, initial weights)
     and numpy's global generator (TorchRL's PrioritizedSampler samples with it)."""

@@ -123,9 +123,8 @@ class Learner:
             loss_critic_type="l2",
         ).to(device)
         self.gae = GAE(gamma=loss.gamma, lmbda=loss.lmbda, value_network=value)
-        self.optimizer = torch.optim.Adam(
-            self.loss.parameters(), lr=cfg.optim.lr, weight_decay=cfg.optim.weight_decay
-        )
+        self.optimizer = loop.adam(self.loss.parameters(), cfg.optim.lr, cfg.optim.weight_decay)
+        self.loss_fn = loop.compiled(run, self.loss)
         self.optimizers = {"ppo": self.optimizer}
         self.modules = {"loss": self.loss}
         self.action = {"kind": "continuous", "low": low.tolist(), "high": high.tolist()}
@@ -153,7 +152,7 @@ class Learner:
     def update(self, sample: TensorDictBase, buffer: Any) -> dict[str, float]:
         """One gradient step on a minibatch: clipped objective + value loss + entropy bonus."""
         sample = sample.to(self.run.device)
-        out = self.loss(sample)
+        out = self.loss_fn(sample)
         entropy_bonus = out.get("loss_entropy", 0.0)  # absent with entropy_coeff 0
         total = out["loss_objective"] + out["loss_critic"] + entropy_bonus
         self.optimizer.zero_grad()

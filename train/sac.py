@@ -126,17 +126,14 @@ class Learner:
         ).to(device)
         self.loss.make_value_estimator(gamma=loss.gamma)
         self.target = SoftUpdate(self.loss, tau=loss.tau)
+        self.loss_fn = loop.compiled(run, self.loss)
         self.actor_params = list(self.loss.actor_network_params.flatten_keys().values())
         self.critic_params = list(self.loss.qvalue_network_params.flatten_keys().values())
         optim = cfg.optim
         self.optimizers = {
-            "actor": torch.optim.Adam(
-                self.actor_params, lr=optim.actor_lr, weight_decay=optim.weight_decay
-            ),
-            "critic": torch.optim.Adam(
-                self.critic_params, lr=optim.critic_lr, weight_decay=optim.weight_decay
-            ),
-            "alpha": torch.optim.Adam([self.loss.log_alpha], lr=optim.alpha_lr),
+            "actor": loop.adam(self.actor_params, optim.actor_lr, optim.weight_decay),
+            "critic": loop.adam(self.critic_params, optim.critic_lr, optim.weight_decay),
+            "alpha": loop.adam([self.loss.log_alpha], optim.alpha_lr),
         }
         self.modules = {"loss": self.loss}
         self.action = {"kind": "continuous", "low": low.tolist(), "high": high.tolist()}
@@ -166,7 +163,7 @@ class Learner:
         sees the critics' through detached weights (SACLoss), so one backward serves all three.
         """
         sample = sample.to(self.run.device)
-        out = self.loss(sample)
+        out = self.loss_fn(sample)
         total = out["loss_qvalue"] + out["loss_actor"] + out["loss_alpha"]
         for optimizer in self.optimizers.values():
             optimizer.zero_grad()

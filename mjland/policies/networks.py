@@ -93,6 +93,8 @@ class Network(torch.nn.Module):
         self.offsets = [
             _input_scale(entry[3], entry[1]) if len(entry) > 3 else 0.0 for entry in spec["inputs"]
         ]
+        self._widths = [int(np.prod(shape)) for _, shape, _ in self.inputs]
+        self._flat_cache: tuple[torch.Tensor, torch.Tensor] | None = None
         activation = spec.get("activation", "relu")
         self.cnns = torch.nn.ModuleList()
         width = 0
@@ -125,6 +127,13 @@ class Network(torch.nn.Module):
 
     def loc_scale(self, *tensors: Any) -> Any:
         """Returns the head's whole output: with the gaussian head, locations then raw scales."""
+        if not self.cnns:  # vectors alone: one shift and one scale over all of them
+            lead = tensors[0].shape[: tensors[0].dim() - len(self.inputs[0][1])]
+            flat = [t.reshape(-1, width) for t, width in zip(tensors, self._widths, strict=True)]
+            x = torch.cat(flat, dim=-1).float()
+            offset, scale = self._flat(x)
+            features = self.mlp((x - offset) * scale)
+            return self._head(features, lead)
         parts, cnns, lead = [], iter(self.cnns), None
         for tensor, (_, shape, scale), offset in zip(
             tensors, self.inputs, self.offsets, strict=True
@@ -139,13 +148,28 @@ class Network(torch.nn.Module):
                 parts.append(next(cnns)(x))
             else:
                 parts.append(x.reshape(x.shape[0], -1))
-        features = self.mlp(torch.cat(parts, dim=-1))
+        return self._head(self.mlp(torch.cat(parts, dim=-1)), lead)
+
+    def _head(self, features: torch.Tensor, lead: Any) -> torch.Tensor:
         if self.dueling:
             advantage = self.advantage(features)
             out = self.value(features) + advantage - advantage.mean(dim=-1, keepdim=True)
         else:
             out = self.head(features)
         return out.reshape(*lead, out.shape[-1])
+
+    def _flat(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Returns the (offset, scale) vectors of all vector inputs side by side, made once
+        per device (plain attributes, not buffers: the state dict stays the weights alone)."""
+        if self._flat_cache is None or self._flat_cache[0].device != x.device:
+            offsets, scales = [], []
+            for (_, _, scale), offset, width in zip(
+                self.inputs, self.offsets, self._widths, strict=True
+            ):
+                for values, out in ((offset, offsets), (scale, scales)):
+                    out.extend([values] * width if isinstance(values, float) else values)
+            self._flat_cache = (x.new_tensor(offsets), x.new_tensor(scales))
+        return self._flat_cache
 
 
 def build_network(spec: Mapping[str, Any]) -> Network:
