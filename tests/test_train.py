@@ -641,6 +641,19 @@ def _buffer_cfg(size, prioritized):
     return config.ReplayBuffer(size=size, batch_size=4, prioritized=prioritized)
 
 
+def test_prioritized_replay_anneals_beta_to_its_end_over_the_run():
+    fixed = _buffer_cfg(size=16, prioritized=True)
+    annealed = config.ReplayBuffer(size=16, batch_size=4, prioritized=True, beta_end=1.0)
+    buffers = [replay.make_replay_buffer(cfg) for cfg in (fixed, annealed)]
+    seen = []
+    for fraction in (0.0, 0.5, 1.0, 1.5):
+        for buffer, cfg in zip(buffers, (fixed, annealed), strict=True):
+            replay.anneal_beta(buffer, cfg, fraction)
+        seen.append((buffers[0].sampler.beta, buffers[1].sampler.beta))
+    assert [b for b, _ in seen] == [0.4] * 4
+    assert [a for _, a in seen] == pytest.approx([0.4, 0.7, 1.0, 1.0])
+
+
 def test_prioritized_replay_updates_priorities_with_a_demonstration_bonus(tmp_path):
     cfg = _buffer_cfg(size=16, prioritized=True)
     buffer = replay.make_replay_buffer(cfg)

@@ -144,6 +144,12 @@ class ReplayBuffer:
     prioritized: bool = doc(False, "prioritized replay (Schaul et al. 2016)")
     alpha: float = doc(0.6, "prioritized: priority exponent", low=0, high=1)
     beta: float = doc(0.4, "prioritized: importance-sampling exponent", low=0, high=1)
+    beta_end: float | None = doc(
+        None,
+        "prioritized: beta annealed linearly to this by total_frames (null: fixed)",
+        low=0,
+        high=1,
+    )
     priority_eps: float = doc(1e-6, "prioritized: added to |TD error|", above=0)
     checkpoint: bool = doc(True, "save the buffer with each checkpoint (else resume refills)")
 

@@ -284,6 +284,7 @@ def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[s
                     buffer.extend(learner.transitions(batch))
                     exploration = learner.explored(batch.numel())
                     frames += batch.numel()
+                replay.anneal_beta(buffer, cfg.replay_buffer, frames / total_frames)
                 logger.log(logger.episodes(batch), frames)
                 if frames >= warmup and len(buffer) >= cfg.replay_buffer.batch_size:
                     for _ in range(updates or cfg.optim.updates_per_batch):

@@ -76,6 +76,15 @@ def make_replay_buffer(cfg: ReplayBuffer, sampler: Any = None) -> TensorDictRepl
     )
 
 
+def anneal_beta(buffer: TensorDictReplayBuffer, cfg: ReplayBuffer, fraction: float) -> None:
+    """Sets a prioritized sampler's beta `fraction` of the way from cfg.beta to cfg.beta_end
+    (Schaul et al. 2016 anneal it to 1, so that the importance weights correct the bias of
+    prioritized sampling fully by the end of training); nothing when beta is fixed."""
+    if cfg.beta_end is None or not isinstance(buffer.sampler, PrioritizedSampler):
+        return
+    buffer.sampler.beta = cfg.beta + (cfg.beta_end - cfg.beta) * min(max(fraction, 0.0), 1.0)
+
+
 def update_priorities(
     buffer: TensorDictReplayBuffer, sample: TensorDictBase, td_error: torch.Tensor, bonus: float
 ) -> None:
