@@ -41,7 +41,8 @@ SB3 gets the recipe's hyperparameters as far as SB3 has them (recipe -> SB3):
   Dict observation flattened key by key and concatenated, as mjland's MLPs take it);
   network.input_scales -> `ScaledInputs`, the same factors in SB3's features extractor.
 - optim.weight_decay -> Adam's weight_decay (Adam on both sides).
-- DDPG optim.actor_lr, optim.critic_lr -> `TwoRateDDPG` (SB3's DDPG has one rate for both).
+- DDPG optim.actor_lr, optim.critic_lr -> `TwoRateDDPG` (SB3's DDPG has one rate for both);
+  with loss.td3, `TwoRateTD3` with the recipe's policy_delay, policy_noise and noise_clip.
 - DDPG loss.tau after each update -> tau (SB3's DDPG updates its targets the same way).
 - DDPG Ornstein-Uhlenbeck noise (sigma, theta, dt 0.01) annealed to sigma_end over
   exploration.annealing_frames -> OrnsteinUhlenbeckActionNoise (the same process) scaled by
@@ -85,7 +86,7 @@ from mjland.train import config, envs, loop, run
 
 try:
     import stable_baselines3
-    from stable_baselines3 import DDPG, DQN
+    from stable_baselines3 import DDPG, DQN, TD3
     from stable_baselines3.common.base_class import BaseAlgorithm
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
@@ -163,6 +164,18 @@ class AnnealedNoise(VectorizedActionNoise):
 
 class TwoRateDDPG(DDPG):
     """SB3's DDPG with the actor's own learning rate (SB3 gives actor and critic one)."""
+
+    def __init__(self, *args: Any, actor_lr: float, **kwargs: Any) -> None:
+        self.actor_lr = actor_lr
+        super().__init__(*args, **kwargs)
+
+    def _update_learning_rate(self, optimizers: Any) -> None:
+        super()._update_learning_rate(self.critic.optimizer)
+        update_learning_rate(self.actor.optimizer, self.actor_lr)
+
+
+class TwoRateTD3(TD3):
+    """SB3's TD3 with the actor's own learning rate (SB3 gives actor and critic one)."""
 
     def __init__(self, *args: Any, actor_lr: float, **kwargs: Any) -> None:
         self.actor_lr = actor_lr
@@ -315,9 +328,17 @@ def make_sb3(cfg: dict[str, Any], algorithm: type, frames: int) -> BaseAlgorithm
     else:
         base = NormalActionNoise(np.zeros(size), sigma)
     end = exploration["sigma_end"] / exploration["sigma"] if exploration["sigma"] else 0.0
-    return TwoRateDDPG(
+    twin = {}
+    if loss.get("td3"):  # the recipe's loss.td3: SB3's TD3 with the same delays and noise
+        twin = {
+            "policy_delay": loss["policy_delay"],
+            "target_policy_noise": loss["policy_noise"],
+            "target_noise_clip": loss["noise_clip"],
+        }
+    return (TwoRateTD3 if twin else TwoRateDDPG)(
         "MultiInputPolicy",
         env,
+        **twin,
         learning_rate=optim["critic_lr"],
         actor_lr=optim["actor_lr"],
         tau=loss["tau"],
@@ -370,13 +391,14 @@ def train_sb3(
 
     callback = EvaluateEveryInterval(success_rate, interval, args.target)
     model = make_sb3(cfg, algorithm, frames)
+    label = "TD3" if isinstance(model, TwoRateTD3) else algorithm.__name__
     model.set_logger(Logger(folder=None, output_formats=[]))  # else SB3 leaves /tmp/SB3-* folders
     model.learn(total_timesteps=frames, callback=callback)
     if not callback.reached():
         callback.evaluate()  # the cap: the end of the last batch
     model.get_env().close()
     walls = {point["frames"]: point["wall_s"] for point in callback.curve}
-    return {"trainer": f"SB3 {algorithm.__name__}", "curve": callback.curve, "wall_s": walls}
+    return {"trainer": f"SB3 {label}", "curve": callback.curve, "wall_s": walls}
 
 
 def run_mjland(recipe: str, overrides: list[str], folder: Path, threads: int) -> dict[int, Path]:
