@@ -29,7 +29,8 @@ def _episode(domain, task, reward, seed):
     kwargs = {"random": seed, "reward": reward}
     if reward == "potential":
         kwargs["discount"] = _DISCOUNT
-    env = tasks.load(domain, task, kwargs, {"time_limit": 40.0})
+    limit = 200.0 if domain == "intercept" else 40.0  # intercept: 1 s actions, 200 at most
+    env = tasks.load(domain, task, kwargs, {"time_limit": limit})
     spec, random = env.action_spec(), np.random.RandomState(seed)
     time_step = env.reset()
     rewards, terms, phi_start = [], [], None

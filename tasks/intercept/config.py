@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from mjland.tasks import options
+from mjland.tasks import options, shaping
 from mjland.tasks.intercept.detector import DetectorNoise
 
 # Episode timing (the paper: 1 s moveByVelocity commands, 200 steps).
@@ -45,6 +45,8 @@ RAYS = 8  # (-) horizontal rays, every 45 deg
 RAY_RANGE = 10.0  # (m) no return within it reads 10 m
 RAY_GROUPS = np.array([1, 0, 0, 0, 0, 0], np.uint8)  # rays see group 0: the arena and target
 IMAGES = ("depth", "wide", "none")
+REWARDS = ("paper", "potential")
+POTENTIAL_DISTANCE = 8.0  # (m) reward=potential: the distance term's scale (the nominal spawn)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,6 +88,12 @@ class Config:
         0.0, "detector: box edge noise, a fraction of its size", options.Values(float, 0.0, 1.0)
     )
     rgb: bool = options.option(False, "also observe the 256x144 colour image", options.Values(bool))
+    reward: str = options.option(
+        "paper",
+        '"paper" (step penalty by bracket, +-100 at the end) | "potential" (for learners)',
+        options.Values(str, choices=REWARDS),
+    )
+    discount: float = shaping.discount_option()
 
     def __post_init__(self) -> None:
         options.check_options(self)

@@ -14,7 +14,7 @@ from dm_env import specs
 
 from mjland.sim import rotations
 from mjland.sim.airframe import Airframe
-from mjland.tasks import base
+from mjland.tasks import base, shaping
 from mjland.tasks.intercept import arena, flight, sensing, video
 from mjland.tasks.intercept.arena import EpisodeDraw, ObstacleLayout
 from mjland.tasks.intercept.config import (
@@ -25,6 +25,7 @@ from mjland.tasks.intercept.config import (
     GEOFENCE_HIGH,
     GEOFENCE_LOW,
     MAX_STEPS,
+    POTENTIAL_DISTANCE,
     RAY_RANGE,
     RAYS,
     WAYPOINTS,
@@ -71,6 +72,13 @@ def reward(reason: np.ndarray, step: np.ndarray) -> np.ndarray:
         + np.where(caught, _CATCH_BONUS, 0.0)
         - np.where(failed, _FAILURE_PENALTY, 0.0)
     )
+
+
+def potential(pursuer: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Returns reward=potential's Phi (N,) within (-1, 0]: the pursuer-to-target distance over
+    POTENTIAL_DISTANCE, saturated (shaping.saturated); 0 at the target."""
+    distance = np.linalg.norm(target - pursuer, axis=1)
+    return shaping.saturated({"distance": distance / POTENTIAL_DISTANCE}, {"distance": 1.0})
 
 
 def observe_scalars(
@@ -151,6 +159,9 @@ class InterceptWorlds(base.Worlds):
         self.event = np.full(num_worlds, _RUNNING, np.int64)
         self.event_time = np.full(num_worlds, np.nan)
         self.just_ended = np.zeros(num_worlds, bool)  # episodes the last control step ended
+        self.shaper = (
+            shaping.Shaping(num_worlds, config.discount) if config.reward == "potential" else None
+        )
 
     def draw_episode(self, random: Any) -> EpisodeDraw:
         """Returns one world's episode: spawns, the target's patrol and the obstacle layout."""
@@ -246,6 +257,8 @@ class InterceptWorlds(base.Worlds):
             float(config.target_speed),
             self.layout,
         )
+        if self.shaper is not None:
+            self.shaper.start(potential(sim.sensordata[:, self.index.position], target))
 
     def before_physics_step(self, sim: base.SimArrays) -> None:
         """Advances references and targets one physics step; sets the rotor thrusts.
@@ -297,6 +310,9 @@ class InterceptWorlds(base.Worlds):
         caught = ended & (self.event == _CAUGHT)
         self.values["steps_to_catch"][caught] = self.steps[caught]
         self.just_ended = ended
+        if self.shaper is not None:
+            phi = potential(sim.sensordata[:, self.index.position], self.target_position)
+            self.shaper.finish(phi, self.running(), running)
 
     def observe(self, sim: base.SimArrays) -> dict[str, np.ndarray]:
         """Returns every world's observation arrays (tables in the package docstring)."""
@@ -347,4 +363,6 @@ class InterceptWorlds(base.Worlds):
         The terminal bonus or penalty is paid only in the step that ended the episode.
         """
         reason = np.where(self.just_ended, self.reason, _RUNNING)
+        if self.shaper is not None:
+            return shaping.terminal_reward(reason) + self.shaper.terms
         return reward(reason, self.steps)
