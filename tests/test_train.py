@@ -83,6 +83,7 @@ REQUIRED_RECIPES = (
     "ship_landing_vertical_ddpg",
     "ship_landing_vertical_sac",
     "ship_landing_vertical_ppo",
+    "ship_landing_vertical_ddpgfd",
     "ship_landing_full_ddpg",
     "rocket_discrete_dqn",
     "rocket_discrete_double",
@@ -126,13 +127,18 @@ def test_recipe_switches_select_the_dqn_variants():
 
 def test_each_dqn_variant_recipe_is_the_dqn_recipe_with_its_one_switch():
     plain = config.to_mapping(run.load_recipe("rocket_discrete_dqn")[1])
-    for name, switch in (
-        ("rocket_discrete_double", ("loss", "double")),
-        ("rocket_discrete_dueling", ("network", "dueling")),
-        ("rocket_discrete_per", ("replay_buffer", "prioritized")),
+    for name, switches in (
+        ("rocket_discrete_double", [("loss", "double", False)]),
+        ("rocket_discrete_dueling", [("network", "dueling", False)]),
+        # prioritized replay and its beta schedule (which only prioritized replay reads)
+        (
+            "rocket_discrete_per",
+            [("replay_buffer", "prioritized", False), ("replay_buffer", "beta_end", None)],
+        ),
     ):
         variant = config.to_mapping(run.load_recipe(name)[1])
-        variant[switch[0]][switch[1]] = False
+        for section, key, plain_value in switches:
+            variant[section][key] = plain_value
         assert variant == plain, name
 
 

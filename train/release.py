@@ -181,7 +181,31 @@ def _evaluate_run(task: str, run_dir: Path, episodes: int, seed: int) -> dict[st
         "metadata": metadata,
         "report": evaluation.evaluate(task, policy, episodes=episodes, seed=seed),
         "training_eval": _training_eval(run_dir, metadata),
+        "tie_break": _tie_break(task, policy, metadata),
     }
+
+
+def _tie_break(task: str, policy: Any, metadata: Mapping[str, Any]) -> tuple[float, ...]:
+    """Returns what orders runs of equal training-time success (larger is better): minus the
+    means of the task's target metrics (its "of_baseline" ones, e.g. the time to land) on the
+    recipe's own evaluation episodes, never the card's; () for a task without such metrics."""
+    metrics = list((tasks.variant(*tasks.split_name(task)).target or {}).get("of_baseline", {}))
+    if not metrics:
+        return ()
+    recipe = metadata["recipe"]
+    settings = recipe["eval"]
+    environment_kwargs = dict(recipe["env"]["environment_kwargs"])
+    environment_kwargs.pop("control_timestep", None)
+    report = evaluation.evaluate(  # as the run's own evaluations were (mjland.train.loop)
+        task,
+        policy,
+        episodes=settings["episodes"],
+        seed=settings["seed"],
+        task_kwargs={**recipe["env"]["task_kwargs"], **settings["task_kwargs"]},
+        environment_kwargs=environment_kwargs or None,
+    )
+    means = [report["metrics"].get(name, {}).get("mean") for name in metrics]
+    return tuple(-math.inf if mean is None else -float(mean) for mean in means)
 
 
 def _seed_rows(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
@@ -235,7 +259,7 @@ def _card(
     note: str,
 ) -> tuple[dict[str, Any], Mapping[str, Any]]:
     """Returns (the card, the chosen run) of evaluated runs and the baseline's report."""
-    chosen = max(runs, key=lambda run: run["training_eval"])  # first of equals
+    chosen = max(runs, key=lambda run: (run["training_eval"], run["tie_break"]))  # first of equals
     shipped = chosen["metadata"]
     policy_summary = {**_summary(chosen["report"]), "policy": "pretrained"}
     baseline_summary = _summary(baseline)
@@ -249,7 +273,8 @@ def _card(
         "training_seeds": [int(run["metadata"]["seed"]) for run in runs],
         "shipped_seed": int(shipped["seed"]),
         "selection": "each run's best policy by its training-time evaluations (the recipe's "
-        "eval seeds, not this card's episodes), and the run whose best was highest",
+        "eval seeds, not this card's episodes), and the run whose best was highest; among "
+        "equals, the best on the task's target metrics on those same eval seeds",
         "wall_clock_s": {
             str(run["metadata"]["seed"]): round(_wall_s(run["dir"]), 1) for run in runs
         },
