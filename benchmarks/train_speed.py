@@ -1,12 +1,15 @@
 """Training throughput: frames/s and updates/s of each recipe's loop, and Ray collection.
 
     python benchmarks/train_speed.py [--batches 6] [--recipes rocket_discrete_dqn ...] [--no-ray]
+        [--threads 1 0]
 
 Each recipe trains for a few collected batches with its own settings (worlds, frames per
 batch, updates per batch, network), after one batch of warm-up; the rates cover collection
-and updates together, as a run sees them. Ray: frames/s of collection alone on intercept/depth
-with 1 and 2 local workers (loopback), beside the same collection in one process. Numbers
-depend on the machine and its load; nothing is asserted.
+and updates together, as a run sees them, once per `--threads` value (the recipes' `threads`:
+1 by default; 0 is torch's default, one per core), with each one's ratio to the first. Ray:
+frames/s of collection alone on intercept/depth with 1 and 2 local workers (loopback), beside
+the same collection in one process. Numbers depend on the machine and its load; nothing is
+asserted.
 """
 
 from __future__ import annotations
@@ -22,11 +25,12 @@ _COMMON = ["eval.episodes=1", "eval.interval=0", "replay_buffer.size=20000"]
 _DQFD = ["dqfd.demo_episodes=1", "dqfd.pretrain_updates=10"]
 
 
-def recipe_rates(recipe: str, batches: int, folder: Path) -> dict[str, float]:
+def recipe_rates(recipe: str, batches: int, folder: Path, threads: int) -> dict[str, float]:
     """Returns the frames/s and updates/s of a short run of a recipe."""
     _, cfg = run.load_recipe(recipe)
     per_batch = cfg.collector.frames_per_batch
     overrides = [
+        f"threads={threads}",
         *_COMMON,
         f"collector.total_frames={per_batch * (batches + 1)}",
         f"collector.init_random_frames={per_batch}",
@@ -35,7 +39,7 @@ def recipe_rates(recipe: str, batches: int, folder: Path) -> dict[str, float]:
     ]
     if cfg.algorithm == "dqn" and cfg.dqfd.enabled:
         overrides += _DQFD
-    summary = run.train(recipe, overrides, out=folder / recipe)
+    summary = run.train(recipe, overrides, out=folder / f"{recipe}-threads{threads}")
     return {
         "frames_per_s": summary["frames_per_s"],
         "updates_per_s": summary["updates_per_s"],
@@ -72,14 +76,25 @@ def main() -> None:
     parser.add_argument("--batches", type=int, default=6, help="timed batches per recipe")
     parser.add_argument("--recipes", nargs="*", default=run.recipe_names())
     parser.add_argument("--no-ray", action="store_true", help="skip the Ray collection rows")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1], help="torch threads")
     args = parser.parse_args()
     loop.quiet_torchrl()
     with tempfile.TemporaryDirectory() as folder:
-        rows = [(name, recipe_rates(name, args.batches, Path(folder))) for name in args.recipes]
-        print(f"{'recipe':32} {'frames/s':>9} {'updates/s':>10}  (frames, updates per batch)")
-        for name, rates in rows:
+        rows = [
+            (name, threads, recipe_rates(name, args.batches, Path(folder), threads))
+            for name in args.recipes
+            for threads in args.threads
+        ]
+        print(
+            f"{'recipe':32} {'threads':>7} {'frames/s':>9} {'updates/s':>10} {'ratio':>6}  "
+            "(frames, updates per batch)"
+        )
+        first: dict[str, float] = {}
+        for name, threads, rates in rows:
+            base = first.setdefault(name, rates["frames_per_s"])
             print(
-                f"{name:32} {rates['frames_per_s']:9.0f} {rates['updates_per_s']:10.1f}  "
+                f"{name:32} {threads:7d} {rates['frames_per_s']:9.0f} "
+                f"{rates['updates_per_s']:10.1f} {rates['frames_per_s'] / base:6.2f}  "
                 f"({rates['frames_per_batch']}, {rates['updates_per_batch']})"
             )
         if args.no_ray:

@@ -14,7 +14,7 @@ import yaml
 from tensordict import TensorDict
 
 from mjland import cli, policies
-from mjland.train import checkpoints, collect, config, dqn, envs, ppo, replay, run
+from mjland.train import checkpoints, collect, config, dqn, envs, loop, ppo, replay, run
 from mjland.train.config import RecipeError, Run, TrainingError
 
 # A few hundred frames and a handful of updates: enough to go through every stage of a run.
@@ -394,6 +394,19 @@ def test_auto_input_statistics_are_measured_once_stored_and_restored(tmp_path, c
     capsys.readouterr()
     _, resumed = policies.load_checkpoint(run_dir / "policy.safetensors")
     assert resumed["policy"]["network"]["inputs"] == metadata["policy"]["network"]["inputs"]
+
+
+def test_a_run_sets_torchs_threads_from_its_recipe(tmp_path, capsys):
+    recipe = "ship_landing_vertical_ppo"
+    before = torch.get_num_threads()
+    try:
+        for threads, expected in (("2", 2), ("1", 1), ("0", loop._DEFAULT_THREADS)):
+            argv = ["train", recipe, *_tiny(recipe), f"threads={threads}"]
+            assert cli.main([*argv, "--out", str(tmp_path / threads)]) == 0
+            assert torch.get_num_threads() == expected
+    finally:
+        torch.set_num_threads(before)
+    capsys.readouterr()
 
 
 def test_sac_tunes_its_temperature(tmp_path, capsys):

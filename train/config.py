@@ -186,6 +186,7 @@ class Recipe:
     )
     device: Literal["cpu", "cuda", "auto"] = doc("auto", "where networks train")
     compile: bool = doc(False, "torch.compile the losses: faster updates after a minute or so")
+    threads: int = doc(1, "torch threads for the networks (0: torch's default, one a core)", low=0)
     env: Env = section(Env, "the task and its worlds")
     collector: Collector = section(Collector, "collection")
     replay_buffer: ReplayBuffer = section(ReplayBuffer, "replay")

@@ -39,6 +39,8 @@ from mjland.train import checkpoints, collect, replay
 from mjland.train.config import Run, TrainingError
 from mjland.train.logs import RunLogger, truncate_logs
 
+_DEFAULT_THREADS = torch.get_num_threads()  # torch's own choice, before any run set it
+
 
 class Learner(Protocol):
     """What an algorithm gives the loop; built from the run, before the loop starts."""
@@ -262,6 +264,10 @@ def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[s
     evaluation left out), the last evaluation report, and the number of updates.
     """
     cfg = run.cfg
+    # Small networks gain little from more threads, and torch's default (one per core)
+    # competes with the batched env and any other run for the same cores
+    # (benchmarks/train_speed.py --threads compares).
+    torch.set_num_threads(cfg.threads or _DEFAULT_THREADS)
     trainer = _Trainer(run, learner)
     trainer.add_demonstrations()
     buffer, logger = trainer.buffer, trainer.logger
