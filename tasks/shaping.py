@@ -21,10 +21,19 @@ from mjland.tasks import base, options
 
 class Shaping:
     """The shaping terms of N worlds: `start` at the beginning of a control step with Phi of
-    the state, `finish` at its end with Phi of the new state; `terms` then holds F (N,)."""
+    the state, `finish` at its end with Phi of the new state; `terms` then holds F (N,), less
+    `step_cost` for each world that was running.
 
-    def __init__(self, num_worlds: int, discount: float) -> None:
-        self.discount = discount
+    The step cost (the kwarg `step_cost`, 0 by default) is the one part that is not shaping:
+    it changes the best policy, towards ending sooner. It is there for tasks whose learners
+    settle on waiting: at a time limit that bootstraps, waiting forever is worth -Phi(s_0)
+    and a success T steps away only gamma^T more, which a learner that has crashed more often
+    than it has landed does not see; a cost c per step makes waiting worth c / (1 - gamma)
+    less.
+    """
+
+    def __init__(self, num_worlds: int, discount: float, step_cost: float = 0.0) -> None:
+        self.discount, self.step_cost = discount, step_cost
         self.before = np.zeros(num_worlds)  # Phi(s) at the start of the control step
         self.terms = np.zeros(num_worlds)  # F of the last control step
 
@@ -36,7 +45,8 @@ class Shaping:
         """Computes F from Phi(s') (N,); worlds whose episode ended this step take Phi = 0,
         worlds that were not running get F = 0."""
         after = np.where(running, phi, 0.0)
-        self.terms = np.where(was_running, self.discount * after - self.before, 0.0)
+        shaped = self.discount * after - self.before - self.step_cost
+        self.terms = np.where(was_running, shaped, 0.0)
 
 
 def saturated(terms: Mapping[str, np.ndarray], weights: Mapping[str, float]) -> np.ndarray:
@@ -52,6 +62,15 @@ def terminal_reward(reason: np.ndarray) -> np.ndarray:
     success = np.isin(reason, [base.REASON_INDEX[r] for r in base.SUCCESS_REASONS])
     neutral = np.isin(reason, [base.REASON_INDEX["running"], base.REASON_INDEX["timeout"]])
     return np.where(success, 1.0, np.where(neutral, 0.0, -1.0))
+
+
+def step_cost_option() -> Any:
+    """Declares a domain Config's `step_cost` kwarg: reward=potential's cost per control step."""
+    return options.option(
+        0.0,
+        "reward=potential: a cost per control step, which favours ending sooner (0: none)",
+        options.Values(float, 0.0, 1.0),
+    )
 
 
 def discount_option() -> Any:

@@ -23,12 +23,12 @@ _IDS = [f"{domain}/{task}" for domain, task in SHAPED]
 _DISCOUNT = 0.97
 
 
-def _episode(domain, task, reward, seed):
+def _episode(domain, task, reward, seed, step_cost=0.0):
     """Runs one episode of random actions; returns rewards, shaping terms, Phi(s_0), outcome
     and whether it ended in a terminal (discount 0)."""
     kwargs = {"random": seed, "reward": reward}
     if reward == "potential":
-        kwargs["discount"] = _DISCOUNT
+        kwargs.update(discount=_DISCOUNT, step_cost=step_cost)
     limit = 200.0 if domain == "intercept" else 40.0  # intercept: 1 s actions, 200 at most
     env = tasks.load(domain, task, kwargs, {"time_limit": limit})
     spec, random = env.action_spec(), np.random.RandomState(seed)
@@ -61,6 +61,15 @@ def test_the_shaping_telescopes_over_an_episode(domain, task, seed):
     terminal = rewards - terms
     np.testing.assert_allclose(terminal[:-1], 0.0, atol=1e-12)
     assert terminal[-1] in (-1.0, 0.0, 1.0)
+
+
+@pytest.mark.parametrize("domain, task", SHAPED, ids=_IDS)
+def test_a_step_cost_adds_its_discounted_sum_and_nothing_else(domain, task):
+    _, terms, phi_start, _, terminated = _episode(domain, task, "potential", 0, step_cost=0.01)
+    assert terminated
+    discounts = _DISCOUNT ** np.arange(len(terms))
+    expected = -phi_start - 0.01 * discounts.sum()
+    np.testing.assert_allclose(np.dot(discounts, terms), expected, rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("domain, task", SHAPED, ids=_IDS)

@@ -94,6 +94,7 @@ class Config:
         options.Values(str, choices=REWARDS),
     )
     discount: float = shaping.discount_option()
+    step_cost: float = shaping.step_cost_option()
 
     def __post_init__(self) -> None:
         options.check_options(self)

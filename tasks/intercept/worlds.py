@@ -160,7 +160,9 @@ class InterceptWorlds(base.Worlds):
         self.event_time = np.full(num_worlds, np.nan)
         self.just_ended = np.zeros(num_worlds, bool)  # episodes the last control step ended
         self.shaper = (
-            shaping.Shaping(num_worlds, config.discount) if config.reward == "potential" else None
+            shaping.Shaping(num_worlds, config.discount, config.step_cost)
+            if config.reward == "potential"
+            else None
         )
 
     def draw_episode(self, random: Any) -> EpisodeDraw:

@@ -68,6 +68,7 @@ class Config:
         options.Values(str, choices=REWARDS),
     )
     discount: float = shaping.discount_option()
+    step_cost: float = shaping.step_cost_option()
     init_noise: float = options.option(
         0.1, "start jitter, a fraction of each nominal value", options.Values(float, 0.0, 1.0)
     )

@@ -332,7 +332,9 @@ class RocketWorlds(base.Worlds):
         self.touchdown_time = np.full(num_worlds, np.nan)  # (s) NaN before the first contact
         self.just_ended = np.zeros(num_worlds, dtype=bool)  # episodes this step ended
         self.shaper = (
-            shaping.Shaping(num_worlds, config.discount) if config.reward == "potential" else None
+            shaping.Shaping(num_worlds, config.discount, config.step_cost)
+            if config.reward == "potential"
+            else None
         )
 
     def draw_episode(self, random: Any) -> EpisodeDraw:

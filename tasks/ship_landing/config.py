@@ -56,6 +56,7 @@ class Config:
         options.Values(str, choices=REWARDS),
     )
     discount: float = shaping.discount_option()
+    step_cost: float = shaping.step_cost_option()
     wind: float | None = options.option(
         None,
         "mean wind in m/s; None draws 0-6 m/s per episode",

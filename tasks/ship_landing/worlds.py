@@ -316,7 +316,9 @@ class ShipLandingWorlds(base.Worlds):
         self.touchdown_vz = np.full(num_worlds, np.nan)  # of this step's classification
         self.just_ended = np.zeros(num_worlds, dtype=bool)  # episodes this step ended
         self.shaper = (
-            shaping.Shaping(num_worlds, config.discount) if config.reward == "potential" else None
+            shaping.Shaping(num_worlds, config.discount, config.step_cost)
+            if config.reward == "potential"
+            else None
         )
 
     def draw_episode(self, random: Any) -> EpisodeDraw:
