@@ -162,8 +162,8 @@ class AnnealedNoise(VectorizedActionNoise):
         return scale * super().__call__()
 
 
-class TwoRateDDPG(DDPG):
-    """SB3's DDPG with the actor's own learning rate (SB3 gives actor and critic one)."""
+class TwoRates:
+    """For SB3's DDPG and TD3: the actor's own learning rate (SB3 gives actor and critic one)."""
 
     def __init__(self, *args: Any, actor_lr: float, **kwargs: Any) -> None:
         self.actor_lr = actor_lr
@@ -174,16 +174,12 @@ class TwoRateDDPG(DDPG):
         update_learning_rate(self.actor.optimizer, self.actor_lr)
 
 
-class TwoRateTD3(TD3):
-    """SB3's TD3 with the actor's own learning rate (SB3 gives actor and critic one)."""
+class TwoRateDDPG(TwoRates, DDPG):
+    """SB3's DDPG with the actor's own learning rate."""
 
-    def __init__(self, *args: Any, actor_lr: float, **kwargs: Any) -> None:
-        self.actor_lr = actor_lr
-        super().__init__(*args, **kwargs)
 
-    def _update_learning_rate(self, optimizers: Any) -> None:
-        super()._update_learning_rate(self.critic.optimizer)
-        update_learning_rate(self.actor.optimizer, self.actor_lr)
+class TwoRateTD3(TwoRates, TD3):
+    """SB3's TD3 with the actor's own learning rate."""
 
 
 class EvaluateEveryInterval(BaseCallback):

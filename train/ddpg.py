@@ -362,6 +362,4 @@ def make_loss(cfg: Loss, actor: Any, critic: Any, action_spec: Any) -> torch.nn.
 
 def main(run: Run) -> dict[str, Any]:
     """Trains a DDPG run; returns its summary (frames, rates, last evaluation)."""
-    loop.quiet_torchrl()
-    loop.seed_everything(run.cfg.seed)
-    return loop.train_loop(run, Learner(run))
+    return loop.train(run, Learner)

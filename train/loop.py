@@ -254,6 +254,14 @@ class _Trainer:
         self.extra["pretrained"] = True
 
 
+def train(run: Run, make_learner: Any, updates: int | None = None) -> dict[str, Any]:
+    """Trains a run with the learner `make_learner(run)` builds, after seeding (so that the
+    networks start from the seed); returns its summary."""
+    quiet_torchrl()
+    seed_everything(run.cfg.seed)
+    return train_loop(run, make_learner(run), updates)
+
+
 def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[str, Any]:
     """Trains a run with its learner through the loop; returns its summary.
 

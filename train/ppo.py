@@ -170,6 +170,4 @@ class Learner:
 
 def main(run: Run) -> dict[str, Any]:
     """Trains a PPO run; returns its summary (frames, rates, last evaluation)."""
-    loop.quiet_torchrl()
-    loop.seed_everything(run.cfg.seed)
-    return loop.train_loop(run, Learner(run), updates=updates_per_batch(run.cfg))
+    return loop.train(run, Learner, updates=updates_per_batch(run.cfg))

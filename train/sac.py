@@ -185,6 +185,4 @@ class Learner:
 
 def main(run: Run) -> dict[str, Any]:
     """Trains a SAC run; returns its summary (frames, rates, last evaluation)."""
-    loop.quiet_torchrl()
-    loop.seed_everything(run.cfg.seed)
-    return loop.train_loop(run, Learner(run))
+    return loop.train(run, Learner)
