@@ -5,8 +5,9 @@
 One recipe switch each: `loss.double` (Double DQN: the online network picks the next action,
 the target network values it), `network.dueling` (Q = V + A - mean A), `replay_buffer.
 prioritized` (TorchRL's PrioritizedSampler; priorities |TD error| + eps), `loss.n_steps`
-(n-step returns computed per collected batch, see `add_nstep`), and `dqfd.enabled` (Hester et
-al. 2018, as the counter-drone paper uses it):
+(n-step returns, `add_nstep`, whose windows run on across collected batches: `NStepWindows`),
+`exploration.hold_steps` (random actions held for several steps: `HeldEGreedyModule`), and
+`dqfd.enabled` (Hester et al. 2018, as the counter-drone paper uses it):
 
 - demonstrations from the task's baseline controller (its Variant's baseline), kept in the
   first slots of the replay buffer, which the writer never overwrites, and given a priority
