@@ -179,8 +179,8 @@ def test_recipe_trains_on_a_tiny_budget_and_its_policy_evaluates(recipe, tmp_pat
 
 def test_ddpg_with_gaussian_noise_and_prioritized_replay_trains(tmp_path, capsys):
     run_dir = tmp_path / "run"
-    recipe = "ship_landing_vertical_ddpg"
-    extra = ["exploration.noise=gaussian", "replay_buffer.prioritized=true"]
+    recipe = "ship_landing_vertical_ddpg"  # a TD3 recipe: DDPG itself here
+    extra = ["loss.td3=false", "exploration.noise=gaussian", "replay_buffer.prioritized=true"]
     assert cli.main(["train", recipe, *_tiny(recipe), *extra, "--out", str(run_dir)]) == 0
     capsys.readouterr()
     assert all(math.isfinite(v) for _, v in _scalars(run_dir, "train/loss_actor"))
@@ -206,7 +206,7 @@ def test_ddpg_demonstrations_stay_in_the_buffer_and_feed_behaviour_cloning(
     tmp_path, capsys, q_filter
 ):
     run_dir = tmp_path / "run"
-    recipe = "ship_landing_vertical_ddpg"
+    recipe = "ship_landing_vertical_ddpgfd"
     extra = [
         "demonstrations.episodes=1",
         "demonstrations.bc_weight=1.0",
