@@ -350,9 +350,7 @@ class Learner:
             raise RecipeError("dqfd needs loss.n_steps >= 2 for its n-step loss (paper: 10)")
         self.run = run
         # Specs from one env of the recipe; the policy reads only the task's observation keys.
-        probe = envs.make_env(cfg.env, cfg.seed)
-        action_spec = self.action_spec = probe.action_spec_unbatched
-        probe.close(raise_if_closed=False)
+        action_spec = self.action_spec = envs.action_spec(cfg.env, cfg.seed)
         self.network_spec = network_spec(run, action_spec.shape[-1])
         self.keys = [entry[0] for entry in self.network_spec["inputs"]]
         self.network = policies.build_network(self.network_spec).to(device)

@@ -133,6 +133,15 @@ def input_statistics(env: Env, seed: int) -> dict[str, tuple[list[float], list[f
     return statistics
 
 
+def action_spec(env: Env, seed: int) -> Any:
+    """Returns the unbatched action spec of a recipe's training env (built, read and closed)."""
+    probe = make_env(env, seed)
+    try:
+        return probe.action_spec_unbatched
+    finally:
+        probe.close(raise_if_closed=False)
+
+
 def transition_keys(task: str) -> list[Any]:
     """Returns the keys a replay buffer keeps of a transition (no outcome keys)."""
     observation = list(observation_specs(task))

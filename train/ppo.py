@@ -100,9 +100,7 @@ class Learner:
             raise RecipeError("ppo: replay_buffer.prioritized must be false (on-policy batches)")
         self.run = run
         self.sampler = SamplerWithoutReplacement(drop_last=True)
-        probe = envs.make_env(cfg.env, cfg.seed)
-        action_spec = probe.action_spec_unbatched
-        probe.close(raise_if_closed=False)
+        action_spec = envs.action_spec(cfg.env, cfg.seed)
         low, high = action_spec.space.low, action_spec.space.high
         actor_spec, critic_spec = ddpg.network_specs(run, action_spec.shape[-1])
         self.network_spec = {**actor_spec, "head": "gaussian"}

@@ -101,9 +101,7 @@ class Learner:
     def __init__(self, run: Run) -> None:
         cfg, device = run.cfg, run.device
         self.run = run
-        probe = envs.make_env(cfg.env, cfg.seed)
-        action_spec = probe.action_spec_unbatched
-        probe.close(raise_if_closed=False)
+        action_spec = envs.action_spec(cfg.env, cfg.seed)
         low, high = action_spec.space.low, action_spec.space.high
         actor_spec, critic_spec = ddpg.network_specs(run, action_spec.shape[-1])
         self.network_spec = {**actor_spec, "head": "gaussian"}
