@@ -13,7 +13,7 @@ acts with the location (tanh of the Gaussian's mean). TorchRL's SACLoss and Soft
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import Any, Literal
 
 import torch
 from tensordict import TensorDictBase
@@ -32,7 +32,7 @@ class Loss:
 
     gamma: float = doc(0.99, "discount", low=0, high=1)
     tau: float = doc(0.005, "soft target update rate", above=0, high=1)
-    loss_function: str = doc("l2", "critic loss (l2, smooth_l1)")
+    loss_function: Literal["l2", "smooth_l1"] = doc("l2", "critic loss")
     alpha_init: float = doc(1.0, "initial temperature alpha", above=0)
     fixed_alpha: bool = doc(False, "keep alpha at alpha_init (else tune it)")
     target_entropy: float | str = doc("auto", "entropy alpha is tuned towards (auto: -|A|)")
