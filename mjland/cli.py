@@ -23,7 +23,7 @@ import yaml
 
 from mjland import evaluation, policies, render, tasks
 from mjland.envs.gymnasium_env import gym_id
-from mjland.evaluation import EvaluationError
+from mjland.evaluation import EvaluationError, suite
 from mjland.policies import PolicyCodeError, PolicyError
 from mjland.render import RenderBackendError
 from mjland.sim.files import WriteError
@@ -33,6 +33,7 @@ from mjland.train.loop import Stopped
 
 _USAGE_ERROR = 2  # exit status for bad input
 _RUN_ERROR = 1  # exit status for a run that could not go on
+_REGRESSION = 3  # exit status of `suite --compare` when a cell's intervals no longer overlap
 _BAD_INPUT = (
     EvaluationError,
     FileNotFoundError,
@@ -44,7 +45,8 @@ _BAD_INPUT = (
 _RUN_FAILED = (PolicyCodeError, TrainingError, WriteError)
 _EPILOG = """\
 exit status: 0 done, 1 the run could not go on (a write failed, a Ray worker died, the
-policy's own code raised), 2 bad input (one line on stderr, no traceback), 130 / 143 training
+policy's own code raised), 2 bad input (one line on stderr, no traceback), 3 `suite
+--compare` flagged a cell whose interval no longer overlaps the old one, 130 / 143 training
 stopped by Ctrl-C / SIGTERM after writing a checkpoint (continue it with --resume).
 MJLAND_DEBUG=1 shows the full traceback of any error.
 A module:callable policy imports MODULE, running its code, with the current folder on the
@@ -135,7 +137,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     evaluation.check_arguments(args.episodes, args.seed)
     if args.out:
         _output(args.out, "--out", (".json", ""))
-    report = evaluation.evaluate(
+    report = evaluation.evaluate_fastest(  # networks and random: many worlds, same episodes
         args.task,
         args.policy,
         episodes=args.episodes,
@@ -148,6 +150,47 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         written = evaluation.write_report(report, args.out)
         print("wrote " + ", ".join(str(p) for p in written))
     return 0
+
+
+def _names(value: str | None) -> list[str] | None:
+    """Returns a comma-separated option's names (None when the option was not given)."""
+    if value is None:
+        return None
+    names = [name.strip() for name in value.split(",") if name.strip()]
+    if not names:
+        raise UsageError(f"expected comma-separated names, got {value!r}")
+    return names
+
+
+def _cmd_suite(args: argparse.Namespace) -> int:
+    old = suite.load_suite(args.compare) if args.compare else None
+    if args.results:
+        if not args.compare:
+            raise UsageError("--results reads a finished suite to compare: give --compare too")
+        results = suite.load_suite(args.results)
+    else:
+        evaluation.check_arguments(args.episodes, args.seed)
+        _output(args.out, "--out", ("",))
+        cells = suite.plan(_names(args.tasks), _names(args.policies), _names(args.conditions))
+        print(f"{len(cells)} cells x {args.episodes} episodes", file=sys.stderr)
+
+        def report(record: dict[str, Any]) -> None:
+            rate = suite.format_percent(record["success_rate"], record["success_ci95"])
+            print(
+                f"  {record['task']} {record['policy']} {record['condition']}: {rate} "
+                f"({record['episodes_per_s']:.1f} episodes/s, {record['runner']})",
+                file=sys.stderr,
+            )
+
+        results = suite.run_suite(cells, args.episodes, args.seed, args.progress, report)
+        print(suite.format_suite(results))
+        written = suite.write_suite(results, args.out)
+        print("wrote " + ", ".join(str(p) for p in written))
+    if old is None:
+        return 0
+    comparison = suite.compare(old, results)
+    print(suite.format_comparison(comparison))
+    return _REGRESSION if comparison["flagged"] else 0
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
@@ -273,6 +316,30 @@ def build_parser() -> argparse.ArgumentParser:
     )
     evaluation.add_argument("--progress", action="store_true", help="progress bar without a tty")
 
+    table = commands.add_parser(
+        "suite",
+        help="every task x policy x condition: suite.json, suite.md and plots",
+        description="Evaluates every task with the random policy, its baseline and its shipped "
+        "policy under each named condition its domain declares, on the same seeded episodes.",
+    )
+    table.add_argument("--tasks", help="comma-separated tasks or domains (default: all)")
+    table.add_argument(
+        "--policies", help="comma-separated of random, baseline, pretrained (default: all)"
+    )
+    table.add_argument("--conditions", help="comma-separated condition names (default: all)")
+    table.add_argument("--episodes", type=int, default=100, help="episodes per cell")
+    table.add_argument(
+        "--seed", type=int, default=suite.CARD_SEED, help="episode i uses random = seed + i"
+    )
+    table.add_argument("--out", type=Path, default=Path("suite"), help="output folder")
+    table.add_argument(
+        "--compare", type=Path, metavar="OLD.json", help="also list what changed since OLD.json"
+    )
+    table.add_argument(
+        "--results", type=Path, metavar="NEW.json", help="compare this suite.json, not a new run"
+    )
+    table.add_argument("--progress", action="store_true", help="progress bars per cell")
+
     video = commands.add_parser("render", help="render one episode to an MP4")
     policy_options(video)
     video.add_argument("--out", type=Path, default=Path("renders/episode.mp4"))
@@ -294,7 +361,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_COMMANDS = {"tasks": _cmd_tasks, "eval": _cmd_eval, "render": _cmd_render, "train": _cmd_train}
+_COMMANDS = {
+    "tasks": _cmd_tasks,
+    "eval": _cmd_eval,
+    "suite": _cmd_suite,
+    "render": _cmd_render,
+    "train": _cmd_train,
+}
 
 
 def _fail(message: str, status: int) -> int:

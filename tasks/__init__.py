@@ -79,6 +79,12 @@ def kwarg_values(domain: str, task: str) -> dict[str, Values]:
     return {field.name: field.metadata["values"] for field in fields if field.name in names}
 
 
+def conditions(domain: str, task: str) -> dict[str, dict[str, Any]]:
+    """Returns the named conditions a task is evaluated under by the suite: task kwargs by
+    name, "default" (the task as declared) first, as its domain declares them."""
+    return DOMAINS[domain].task_conditions(variant(domain, task))
+
+
 def baseline(domain: str, task: str) -> Any:
     """Returns a new instance of a task's classical baseline (a policy)."""
     return variant(domain, task).baseline()
@@ -119,6 +125,7 @@ __all__ = [
     "Values",
     "baseline",
     "check",
+    "conditions",
     "fingerprint",
     "kwarg_values",
     "load",

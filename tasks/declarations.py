@@ -54,6 +54,9 @@ class Domain:
     trajectory: tuple[str, int]
     video_camera: str = "chase"
     task: type[WorldsTask] = WorldsTask
+    # The named conditions the suite evaluates every task under, beside its defaults: task
+    # kwargs by name. A condition applies to the tasks that take all of its kwargs.
+    conditions: Mapping[str, Mapping[str, Any]] = dataclasses.field(default_factory=dict)
     variants: dict[str, Variant] = dataclasses.field(default_factory=dict)
     suite: containers.TaggedTasks = dataclasses.field(default_factory=containers.TaggedTasks)
 
@@ -65,6 +68,15 @@ class Domain:
         self.variants[variant.name] = variant
         self.suite.add("benchmarking")(_factory(self, variant))
         return variant
+
+    def task_conditions(self, variant: Variant) -> dict[str, dict[str, Any]]:
+        """Returns the conditions that apply to a variant, "default" (no kwargs) first."""
+        fields = self.kwarg_fields(variant)
+        applying = {"default": {}}
+        for name, kwargs in self.conditions.items():
+            if set(kwargs) <= set(fields):
+                applying[name] = dict(kwargs)
+        return applying
 
     def kwarg_fields(self, variant: Variant | None = None) -> dict[str, dataclasses.Field]:
         """Returns the Config fields that are task kwargs (of one variant, when given)."""

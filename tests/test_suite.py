@@ -298,6 +298,31 @@ def test_every_task_kwarg_is_a_documented_config_field(name):
     assert all(f"{kwarg}: " in factory_doc for kwarg in fields)
 
 
+@pytest.mark.parametrize("name", TASK_IDS)
+def test_every_declared_condition_builds_and_changes_its_task(name):
+    """The suite's conditions are kwargs the task takes, each with a value it accepts, and each
+    one changes what the task is (its first observation or its config)."""
+    domain, task = name.split("/")
+    conditions = tasks.conditions(domain, task)
+    assert next(iter(conditions)) == "default" and conditions["default"] == {}
+    assert len(conditions) >= 5
+    default_config = tasks.variant(domain, task).config
+    for condition, kwargs in conditions.items():
+        env = mjland.load(domain, task, {**kwargs, "random": 0})
+        try:
+            env.reset()
+            changed = dataclasses.replace(default_config, **kwargs)
+            assert condition == "default" or changed != default_config, condition
+        finally:
+            env.close()
+
+
+def test_conditions_apply_only_to_the_tasks_taking_their_kwargs():
+    assert "wind_6" in tasks.conditions("ship_landing", "full")
+    assert "wind_6" not in tasks.conditions("ship_landing", "vertical")
+    assert "sea_state_9" in tasks.conditions("ship_landing", "vertical")
+
+
 def test_a_variant_is_one_declaration():
     """A task declared on a copy of a domain builds and steps with no other code."""
     domain = dataclasses.replace(rocket.DOMAIN, variants={}, suite=containers.TaggedTasks())

@@ -12,13 +12,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib import ticker
-from matplotlib.figure import Figure
 from tensordict import TensorDictBase
 from torchrl.record.loggers import CSVLogger
 from tqdm import tqdm
 
-from mjland.evaluation import save_figure
+from mjland.evaluation import plots
 from mjland.sim.files import write_text
 from mjland.train.config import Run
 
@@ -175,7 +173,6 @@ RUN_PANELS = (
     ("train/episode_return", "training episode return"),
     ("train/loss", "loss"),
 )
-_SMOOTHED_POINTS = 40  # (-) training curves with more points than this are averaged down to it
 
 
 def plot_curves(
@@ -184,34 +181,5 @@ def plot_curves(
     path: Path,
     title: str,
 ) -> None:
-    """Draws runs' scalars against frames into a PNG, one panel per (scalar, title).
-
-    runs: label -> history (read_history). Noisy per-batch training curves are smoothed with
-    a moving average; success rates share the 0-1 axis.
-    """
-    figure = Figure(figsize=(4.6 * len(panels), 3.4))
-    axes = figure.subplots(1, len(panels))
-    for label, history in runs.items():
-        for axis, (name, _) in zip(axes, panels, strict=True):
-            points = history.get(name, [])
-            if not points:
-                continue
-            steps, values = map(np.asarray, zip(*points, strict=True))
-            if name.startswith("train/") and len(values) > _SMOOTHED_POINTS:
-                width = len(values) // _SMOOTHED_POINTS
-                values = np.convolve(values, np.ones(width) / width, mode="valid")
-                steps = steps[width - 1 :]
-            marker = "o" if len(points) < 30 else None
-            axis.plot(steps, values, linewidth=1.2, label=label, marker=marker)
-    for axis, (name, text) in zip(axes, panels, strict=True):
-        axis.set(title=text, xlabel="frames")
-        axis.xaxis.set_major_formatter(ticker.EngFormatter())
-        axis.grid(alpha=0.3)
-        if not any(history.get(name) for history in runs.values()):
-            axis.text(0.5, 0.5, "no data yet", ha="center", va="center", transform=axis.transAxes)
-        if name.endswith("success_rate"):
-            axis.set_ylim(-0.02, 1.02)
-    if len(runs) > 1:
-        axes[0].legend(fontsize=7)
-    figure.suptitle(title)
-    save_figure(figure, path)
+    """Draws runs' scalars against frames into a PNG, one panel per (scalar, title)."""
+    plots.learning_curves(runs, panels, path, title)

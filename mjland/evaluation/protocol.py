@@ -26,7 +26,7 @@ from mjland import policies, tasks
 _Z95 = 1.959963984540054  # (-) two-sided 95 % normal quantile
 _VERSIONED = ("mjland", "mujoco", "dm_control", "gymnasium", "torch", "torchrl", "tensordict")
 _UNITS = {"_mps": "m/s", "_deg": "deg", "_Ns": "N s", "_s": "s", "_m": "m"}
-_TRAJECTORY_EPISODES = 10  # (-) episodes whose trajectories a report plots
+TRAJECTORY_EPISODES = 10  # (-) episodes whose trajectories a report plots
 _SEEDS = 2**32  # numpy's RandomState takes seeds 0 .. 2**32 - 1
 
 
@@ -133,46 +133,91 @@ def evaluate(
     the task's fingerprint. Episode i uses `random = seed + i`.
     """
     domain, name = tasks.split_name(task)
-    check_arguments(episodes, seed)
-    kwargs = dict(task_kwargs or {})
-    if "random" in kwargs:
-        raise EvaluationError("pass the evaluation seed as seed=, not task_kwargs['random']")
+    kwargs = check_request(episodes, seed, task_kwargs)
     resolved = policies.resolve(policy, task) if isinstance(policy, str) else policy
     env = tasks.load(domain, name, kwargs, environment_kwargs)
-    metric_names = env.task.metric_names
-    control_timestep = env.control_timestep()
     started = time.perf_counter()
     try:
         with one_torch_thread():
             per_episode, trajectories = _episodes(env, resolved, episodes, seed, task, progress)
+        return assemble_report(
+            task,
+            policy_name(resolved, policy),
+            seed,
+            kwargs,
+            per_episode,
+            env.task,
+            env.control_timestep(),
+            trajectories,
+            time.perf_counter() - started,
+        )
     finally:
         env.close()
+
+
+def check_request(episodes: Any, seed: Any, task_kwargs: Mapping[str, Any] | None) -> dict:
+    """Returns the task kwargs of an evaluation after checking its arguments (EvaluationError)."""
+    check_arguments(episodes, seed)
+    kwargs = dict(task_kwargs or {})
+    if "random" in kwargs:
+        raise EvaluationError("pass the evaluation seed as seed=, not task_kwargs['random']")
+    return kwargs
+
+
+def policy_name(resolved: Any, spec: Any) -> str:
+    """Returns the name a report gives a policy: its own, the spec it came from, or custom."""
+    return getattr(resolved, "name", spec if isinstance(spec, str) else "custom")
+
+
+def assemble_report(
+    task: str,
+    policy: str,
+    seed: int,
+    task_kwargs: Mapping[str, Any],
+    per_episode: list[dict[str, Any]],
+    task_object: Any,
+    control_timestep: float,
+    trajectories: list[list[float]],
+    wall_s: float,
+) -> dict[str, Any]:
+    """Returns the report of episodes already run (rows as `_episodes` makes them)."""
+    domain, name = tasks.split_name(task)
+    episodes = len(per_episode)
     successes = sum(row["success"] for row in per_episode)
     metrics = {
-        name: summarize([row.get(name) for row in per_episode], unit_of(name))
-        for name in (*metric_names, "return")
+        metric: summarize([row.get(metric) for row in per_episode], unit_of(metric))
+        for metric in (*task_object.metric_names, "return")
     }
     return {
         "task": task,
-        "policy": getattr(resolved, "name", policy if isinstance(policy, str) else "custom"),
+        "policy": policy,
         "episodes": episodes,
         "seed": seed,
-        "task_kwargs": kwargs,
+        "task_kwargs": dict(task_kwargs),
         "success_rate": successes / episodes,
         "success_ci95": list(wilson_interval(successes, episodes)),
         "outcomes": dict(collections.Counter(row["reason"] for row in per_episode)),
         "metrics": metrics,
         "per_episode": per_episode,
         "trajectories": {
-            "key": env.task.trajectory_key,
-            "index": env.task.trajectory_index,
+            "key": task_object.trajectory_key,
+            "index": task_object.trajectory_index,
             "dt": control_timestep,
             "episodes": trajectories,
         },
         "versions": versions(),
         "fingerprint": tasks.fingerprint(domain, name),
-        "wall_s": time.perf_counter() - started,
+        "wall_s": wall_s,
     }
+
+
+def episode_row(seed: int, outcome: Mapping[str, Any], episode_return: float, steps: int) -> dict:
+    """Returns one episode's row of a report: seed, success, reason, metrics, return, steps."""
+    row = {"seed": seed, "success": bool(outcome["success"])}
+    row.update({k: v for k, v in outcome.items() if k != "success"})
+    row["return"] = episode_return
+    row["steps"] = steps
+    return row
 
 
 def _episodes(
@@ -180,15 +225,11 @@ def _episodes(
 ) -> tuple[list[dict[str, Any]], list[list[float]]]:
     """Returns each episode's row and the trajectories of the first ones."""
     per_episode, trajectories = [], []
-    bar = _progress_bar(episodes, task, progress)
+    bar = progress_bar(episodes, task, progress)
     try:
         for i in range(episodes):
-            episode = run_episode(env, policy, seed + i, record=i < _TRAJECTORY_EPISODES)
-            outcome = episode["outcome"]
-            row = {"seed": seed + i, "success": bool(outcome["success"])}
-            row.update({k: v for k, v in outcome.items() if k != "success"})
-            row["return"] = episode["return"]
-            row["steps"] = episode["steps"]
+            episode = run_episode(env, policy, seed + i, record=i < TRAJECTORY_EPISODES)
+            row = episode_row(seed + i, episode["outcome"], episode["return"], episode["steps"])
             per_episode.append(row)
             if episode["trajectory"]:
                 trajectories.append(episode["trajectory"])
@@ -212,7 +253,7 @@ def one_torch_thread() -> Any:
         torch.set_num_threads(threads)
 
 
-def _progress_bar(total: int, task: str, enabled: bool) -> Any:
+def progress_bar(total: int, task: str, enabled: bool) -> Any:
     if not enabled:
         return None
     return tqdm(total=total, desc=task, unit="ep", file=sys.stderr, leave=False)

@@ -3,16 +3,13 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-from matplotlib.figure import Figure
-
-from mjland.sim.files import atomic_path, write_text
+from mjland.evaluation import plots
+from mjland.sim.files import write_text
 
 
 def _format(value: Any) -> str:
@@ -60,35 +57,4 @@ def write_report(report: Mapping[str, Any], path: str | os.PathLike) -> list[Pat
 
 def plot_report(report: Mapping[str, Any], path: Path) -> None:
     """Draws the trajectories of the first episodes and a histogram per metric into one PNG."""
-    names = [n for n, s in report["metrics"].items() if s["count"] > 0]
-    panels = len(names) + 1
-    columns = min(panels, 3)
-    rows = math.ceil(panels / columns)
-    figure = Figure(figsize=(4.2 * columns, 3.2 * rows))
-    axes = figure.subplots(rows, columns, squeeze=False)
-    axes = axes.ravel()
-    traces = report["trajectories"]
-    for trace in traces["episodes"]:
-        axes[0].plot(np.arange(len(trace)) * traces["dt"], trace, linewidth=1)
-    name = f"{traces['key']}[{traces.get('index', 0)}]"
-    axes[0].set(title=f"{name} (first episodes)", xlabel="time (s)")
-    for axis, name in zip(axes[1:], names, strict=False):
-        values = [row[name] for row in report["per_episode"] if row.get(name) is not None]
-        axis.hist(values, bins=20, color="#3b6ea8")
-        unit = report["metrics"][name]["unit"]
-        axis.set(title=name, xlabel=unit or "value", ylabel="episodes")
-    for axis in axes[panels:]:
-        axis.axis("off")
-    low, high = report["success_ci95"]
-    figure.suptitle(
-        f"{report['task']} / {report['policy']}: success {report['success_rate']:.0%} "
-        f"[{low:.0%}, {high:.0%}] over {report['episodes']} episodes"
-    )
-    save_figure(figure, path)
-
-
-def save_figure(figure: Figure, path: str | os.PathLike) -> None:
-    """Writes a matplotlib figure to a PNG atomically (see mjland.sim.files)."""
-    figure.tight_layout()
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, dpi=90)
+    plots.report_figure(report, path)

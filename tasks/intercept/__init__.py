@@ -88,6 +88,14 @@ DOMAIN = declarations.Domain(
     trajectory=("distance", 0),
     video_camera="follow",
     task=InterceptTask,
+    # The target's other modes, the paper's teleport spawn and 10 m start, an empty arena.
+    conditions={
+        "waypoints": {"target": "waypoints"},
+        "evade": {"target": "evade"},
+        "teleport": {"spawn": "teleport"},
+        "distance_10": {"target_distance": 10.0},
+        "no_obstacles": {"obstacles": 0},
+    },
 )
 DOMAIN.add(
     declarations.Variant(

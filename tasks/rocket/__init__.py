@@ -96,6 +96,15 @@ DOMAIN = declarations.Domain(
     control_timestep=CONTROL_TIMESTEP,
     time_limit=TIME_LIMIT,
     trajectory=("rocket", 1),  # the paper's y: the altitude
+    # The paper's environment changes (mass 2x, a 20 N engine for 30 N, a static pad), a wider
+    # start and a side wind (a limitation the paper names).
+    conditions={
+        "init_noise_0.2": {"init_noise": 0.2},
+        "mass_x2": {"mass_scale": 2.0},
+        "thrust_20N": {"thrust_scale": 20.0 / 30.0},
+        "static_pad": {"pad_speed": 0.0},
+        "wind_3": {"wind": 3.0},
+    },
 )
 DOMAIN.add(
     declarations.Variant(

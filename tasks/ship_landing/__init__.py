@@ -82,6 +82,15 @@ DOMAIN = declarations.Domain(
     control_timestep=CONTROL_TIMESTEP,
     time_limit=TIME_LIMIT,
     trajectory=("relative_height", 0),
+    # Each WMO sea state alone (the default draws one per episode), and for the tasks with
+    # wind: still air, steady mean winds and winds with gusts.
+    conditions={
+        **{f"sea_state_{code}": {"sea_state": code} for code in range(10)},
+        "calm_air": {"wind": 0.0, "gusts": False},
+        "wind_3": {"wind": 3.0},
+        "wind_6": {"wind": 6.0},
+        "wind_6_steady": {"wind": 6.0, "gusts": False},
+    },
 )
 DOMAIN.add(
     declarations.Variant(
