@@ -625,6 +625,18 @@ def test_held_exploration_keeps_each_random_action_for_its_steps():
     assert all((act().argmax(-1) == 0).all() for _ in range(8))
 
 
+def test_greedy_action_of_tied_q_values_is_one_action():
+    """TorchRL's QValueModule marks every tied maximum; a row of two 1s is no action (the
+    batched env refuses it, which once stopped a run), so ties go to the first maximum."""
+    from torchrl.data import OneHot
+
+    values = torch.tensor([[1.0, 3.0, 3.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.0, 2.0, 1.0, 2.5]])
+    module = dqn.ArgmaxQValueModule(action_space=None, spec=OneHot(4))
+    out = module(TensorDict({"action_value": values}, [3]))
+    assert out["action"].tolist() == [[0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1]]
+    assert out["chosen_action_value"].flatten().tolist() == [3.0, 0.0, 2.5]
+
+
 def test_nstep_windows_run_on_across_collector_batches():
     """Split one stretch of experience into two batches: the windows come out as unsplit."""
     whole = _episode_batch(terminal_at=9, steps=10, worlds=2)

@@ -142,6 +142,19 @@ def network_spec(run: Run, num_actions: int) -> dict[str, Any]:
     }
 
 
+class ArgmaxQValueModule(QValueModule):
+    """TorchRL's QValueModule with a tie broken to the first maximum.
+
+    Its one-hot is `value == value.max()`, which puts a 1 at every tied maximum: a row that is
+    no action (the env refuses it) and that Double DQN's target would gather twice. Q-values
+    do tie (two outputs of a network with dead units), so the greedy action is the argmax.
+    """
+
+    @staticmethod
+    def _one_hot(value: torch.Tensor) -> torch.Tensor:
+        return torch.nn.functional.one_hot(value.argmax(dim=-1), value.shape[-1])
+
+
 class HeldEGreedyModule(EGreedyModule):
     """Epsilon-greedy whose random actions are held for `hold` steps.
 
@@ -188,7 +201,7 @@ def make_policy(
     """Returns (greedy actor, epsilon-greedy module, exploring policy)."""
     cfg = run.cfg.exploration
     value = TensorDictModule(network, in_keys=keys, out_keys=["action_value"])
-    actor = TensorDictSequential(value, QValueModule(action_space=None, spec=action_spec))
+    actor = TensorDictSequential(value, ArgmaxQValueModule(action_space=None, spec=action_spec))
     greedy = HeldEGreedyModule(
         action_spec,
         hold=cfg.hold_steps,
