@@ -33,7 +33,7 @@ import torch
 from tensordict import TensorDictBase
 
 from mjland import policies
-from mjland.evaluation import evaluate
+from mjland.evaluation import evaluate_fastest
 from mjland.sim.files import remove_leftovers
 from mjland.train import checkpoints, collect, replay
 from mjland.train.config import Run, TrainingError
@@ -171,7 +171,7 @@ def evaluate_policy(run: Run, policy: Any) -> dict[str, Any]:
     cfg = run.cfg.eval
     environment_kwargs = dict(run.cfg.env.environment_kwargs)
     environment_kwargs.pop("control_timestep", None)
-    return evaluate(
+    return evaluate_fastest(  # the same report as mjland.evaluate, on many worlds
         run.task,
         policy,
         episodes=cfg.episodes,

@@ -179,7 +179,7 @@ def _evaluate_run(task: str, run_dir: Path, episodes: int, seed: int) -> dict[st
         "dir": run_dir,
         "path": path,
         "metadata": metadata,
-        "report": evaluation.evaluate(task, policy, episodes=episodes, seed=seed),
+        "report": evaluation.evaluate_fastest(task, policy, episodes=episodes, seed=seed),
         "training_eval": _training_eval(run_dir, metadata),
         "tie_break": _tie_break(task, policy, metadata),
     }
@@ -196,7 +196,7 @@ def _tie_break(task: str, policy: Any, metadata: Mapping[str, Any]) -> tuple[flo
     settings = recipe["eval"]
     environment_kwargs = dict(recipe["env"]["environment_kwargs"])
     environment_kwargs.pop("control_timestep", None)
-    report = evaluation.evaluate(  # as the run's own evaluations were (mjland.train.loop)
+    report = evaluation.evaluate_fastest(  # as the run's own evaluations were (mjland.train.loop)
         task,
         policy,
         episodes=settings["episodes"],
@@ -359,7 +359,7 @@ def check_card(path: Path, update: bool = False) -> list[str]:
     task, evaluated = card["task"], card["evaluation"]
     episodes, seed = evaluated["episodes"], evaluated["seed"]
     print(f"checking {path.name}: {evaluated['command']} ...", file=sys.stderr)
-    policy = evaluation.evaluate(task, policies.resolve("pretrained", task), episodes, seed)
+    policy = evaluation.evaluate_fastest(task, policies.resolve("pretrained", task), episodes, seed)
     baseline = evaluation.evaluate(task, _baseline(task), episodes, seed)
     differences = []
     for key, report in (("policy", policy), ("baseline", baseline)):
