@@ -10,6 +10,7 @@ code) prints one line and exits with status 1. MJLAND_DEBUG=1 shows the tracebac
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import signal
@@ -269,6 +270,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
         raise UsageError("--out cannot be used with --resume: a run resumes in its own folder")
     if args.out is not None:
         _output(args.out, "--out", ("",))
+    if args.init_from is not None:
+        if args.resume is not None:
+            raise UsageError("--init-from starts a new run; a resumed run keeps its own networks")
+        overrides.append(f"init_from={json.dumps(str(args.init_from))}")
     summary = training.train(recipe, overrides, resume=args.resume, out=args.out)
     report = summary["eval"]
     print(
@@ -358,6 +363,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     trainer.add_argument("--resume", type=Path, metavar="RUN_DIR", help="continue a run")
     trainer.add_argument("--out", type=Path, metavar="RUN_DIR", help="run folder")
+    trainer.add_argument(
+        "--init-from",
+        metavar="RUN_OR_POLICY",
+        help="start the networks from a run, a checkpoint or policy file, or 'pretrained' "
+        "(fresh optimiser, exploration and buffer)",
+    )
     return parser
 
 

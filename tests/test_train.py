@@ -858,3 +858,86 @@ def test_the_torchrl_internals_buffer_files_rely_on_still_exist(cls, names):
     if cls is replay.PrioritizedSampler:
         maximum, where = owner._max_priority
         assert len(owner._sum_tree) == len(owner._min_tree) == 8 and maximum is not None
+
+
+# -- init_from: a new run's networks from another checkpoint, everything else fresh. ----------
+
+
+def _learner(recipe, tmp_path, *overrides):
+    from mjland.train import ddpg
+
+    started = run.start_run(recipe, [*_tiny(recipe), *overrides], out=tmp_path)
+    module = dqn if started.cfg.algorithm == "dqn" else ddpg
+    return started, module.Learner(started)
+
+
+def test_init_from_a_run_takes_its_networks_and_targets_with_a_fresh_optimiser(tmp_path, capsys):
+    source = tmp_path / "source"
+    assert (
+        cli.main(
+            ["train", "rocket_discrete_dqn", *_tiny("rocket_discrete_dqn"), "--out", str(source)]
+        )
+        == 0
+    )
+    tensors, _ = policies.load_checkpoint(source / "checkpoint.safetensors")
+    started, learner = _learner("rocket_discrete_dqn", tmp_path / "new", f"init_from={source}")
+    assert started.initial["path"] == str(source / "checkpoint.safetensors")
+    taken = checkpoints.initialise_networks(learner.modules, learner.network, started.initial)
+    assert taken == "every network and its target"
+    state = learner.loss.state_dict()
+    loaded = [k for k in state if "network_params." in k]
+    assert loaded and any(k.startswith("target_") for k in loaded)
+    for key in loaded:
+        assert torch.equal(state[key], tensors[f"loss.{key}"]), key
+    assert learner.optimizer.state_dict()["state"] == {}  # no moments carried over
+    assert float(learner.greedy.eps) == started.cfg.exploration.eps_start  # nor the annealing
+
+
+def test_init_from_a_policy_file_copies_it_into_the_targets(tmp_path):
+    started, learner = _learner("rocket_discrete_dqn", tmp_path, "init_from=pretrained")
+    shipped, _ = policies.load_checkpoint(policies.pretrained_path("rocket/discrete"))
+    taken = checkpoints.initialise_networks(learner.modules, learner.network, started.initial)
+    assert taken.startswith("the greedy network")
+    for name, value in learner.network.state_dict().items():
+        assert torch.equal(value, shipped[f"policy.{name}"]), name
+    state = learner.loss.state_dict()
+    targets = [k for k in state if k.startswith("target_") and "network_params." in k]
+    assert targets
+    for key in targets:
+        assert torch.equal(state[key], state[key.removeprefix("target_")]), key
+
+
+def test_init_from_refuses_networks_that_do_not_fit(tmp_path, capsys):
+    wide = ["network.hidden=[32]"]
+    _one_line_error(
+        capsys,
+        [
+            "train",
+            "rocket_discrete_dqn",
+            *_tiny("rocket_discrete_dqn"),
+            *wide,
+            "--init-from",
+            "pretrained",
+            "--out",
+            str(tmp_path / "a"),
+        ],
+        "do not fit this recipe's",
+    )
+    _one_line_error(
+        capsys,
+        ["train", "rocket_discrete_dqn", "--init-from", str(tmp_path / "missing")],
+        "no such run folder or checkpoint file",
+    )
+    _one_line_error(
+        capsys,
+        [
+            "train",
+            "rocket_gimbal_ddpg",
+            *_tiny("rocket_gimbal_ddpg"),
+            "--init-from",
+            str(policies.pretrained_path("rocket/discrete")),
+            "--out",
+            str(tmp_path / "b"),
+        ],
+        "do not fit this recipe's",
+    )

@@ -34,7 +34,7 @@ from torchrl.data import TensorDictReplayBuffer
 from mjland import policies, tasks
 from mjland.evaluation import versions
 from mjland.train import replay
-from mjland.train.config import Run, TrainingError, to_mapping
+from mjland.train.config import RecipeError, Run, TrainingError, to_mapping
 
 BUFFER = "buffer.safetensors"
 NEXT_BUFFER = "buffer.next.safetensors"  # written before its checkpoint, renamed after it
@@ -210,6 +210,63 @@ def restore_training(
     if metadata.get("buffer_saved") and path is not None:
         replay.load_buffer(buffer, path)
     return metadata.get("extra", {})
+
+
+def _network_state(module: torch.nn.Module) -> dict[str, torch.Tensor]:
+    """Returns a loss module's network weights (online and target), without its settings
+    (a value estimator's gamma, action bounds), which belong to the new run's recipe."""
+    return {k: v for k, v in module.state_dict().items() if "network_params." in k}
+
+
+def initialise_networks(
+    modules: Mapping[str, torch.nn.Module], network: torch.nn.Module, source: Mapping[str, Any]
+) -> str:
+    """Starts a new run's networks from another checkpoint (`init_from`); returns what it took.
+
+    A training checkpoint gives every network of the loss with its target. A policy file
+    (policy.safetensors, a shipped policy) gives the greedy network (DQN's Q-network, DDPG's
+    actor), whose targets then start as copies of it; the other networks start fresh.
+    Optimisers, exploration, buffer, frames and the run's observation normalisation are the
+    new run's own. Raises RecipeError when the networks differ (another algorithm or shape).
+    """
+    tensors, metadata, where = source["tensors"], source["metadata"], source["path"]
+    loss = modules["loss"]
+    if "loss" in metadata.get("modules", ()):
+        theirs = {
+            k.removeprefix("loss."): v
+            for k, v in tensors.items()
+            if k.startswith("loss.") and "network_params." in k
+        }
+        ours = _network_state(loss)
+        if set(theirs) != set(ours):
+            differing = sorted(set(ours) ^ set(theirs))[0]
+            raise RecipeError(
+                f"init_from {where}: its networks are not this recipe's (e.g. {differing}): "
+                "a checkpoint of another algorithm or architecture"
+            )
+        _load(loss, theirs, where, strict=False)  # the networks only, not the loss's settings
+        return "every network and its target"
+    policy = {k.removeprefix("policy."): v for k, v in tensors.items() if k.startswith("policy.")}
+    _load(network, policy, where, strict=True)
+    state = loss.state_dict()
+    for key, target in state.items():
+        online = key.removeprefix("target_")
+        if key.startswith("target_") and "network_params." in key and online in state:
+            target.copy_(state[online])
+    return "the greedy network (targets copied from it)"
+
+
+def _load(
+    module: torch.nn.Module, state: Mapping[str, torch.Tensor], where: Any, strict: bool
+) -> None:
+    """Loads weights into a module; RecipeError naming the first name or shape that misfits."""
+    try:
+        module.load_state_dict(state, strict=strict)
+    except RuntimeError as error:  # names or shapes differ
+        first = str(error).strip().splitlines()[-1].strip()
+        raise RecipeError(
+            f"init_from {where}: its networks do not fit this recipe's ({first})"
+        ) from None
 
 
 def matching_buffer(folder: Path, frames: int) -> Path | None:

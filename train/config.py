@@ -187,6 +187,11 @@ class Recipe:
     device: Literal["cpu", "cuda", "auto"] = doc("auto", "where networks train")
     compile: bool = doc(False, "torch.compile the losses: faster updates after a minute or so")
     threads: int = doc(1, "torch threads for the networks (0: torch's default, one a core)", low=0)
+    init_from: str | None = doc(
+        None,
+        "start the networks from a run folder, a checkpoint or policy file, or 'pretrained' "
+        "(the task's shipped policy); optimiser, exploration and buffer start fresh",
+    )
     env: Env = section(Env, "the task and its worlds")
     collector: Collector = section(Collector, "collection")
     replay_buffer: ReplayBuffer = section(ReplayBuffer, "replay")
@@ -344,6 +349,7 @@ class Run:
     dir: Path
     device: torch.device
     resumed: dict[str, Any] | None = None  # {"tensors", "metadata"} of checkpoint.safetensors
+    initial: dict[str, Any] | None = None  # {"tensors", "metadata", "path"} of init_from
     started: float = dataclasses.field(default_factory=time.perf_counter)
 
     @property

@@ -24,6 +24,7 @@ import copy
 import logging
 import math
 import signal
+import sys
 import threading
 from collections.abc import Iterator, Mapping
 from typing import Any, Protocol
@@ -203,6 +204,9 @@ class _Trainer:
                 run, learner.modules, learner.optimizers, self.buffer
             )
             truncate_logs(run.dir / "logs", run.frames)  # rows logged after the checkpoint
+        elif run.initial is not None:
+            taken = checkpoints.initialise_networks(learner.modules, learner.network, run.initial)
+            print(f"{run.dir}: starts from {run.initial['path']}: {taken}", file=sys.stderr)
         self.logger = RunLogger(run, run.cfg.collector.total_frames)
         self.policy_section = checkpoints.policy_metadata(run, learner.network_spec, learner.action)
 

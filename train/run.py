@@ -157,6 +157,29 @@ def _resumed(folder: Path, recipe: str | None, overrides: Sequence[str]) -> tupl
     return name, cfg, {"tensors": tensors, "metadata": metadata}
 
 
+def _initial(cfg: Any) -> dict[str, Any] | None:
+    """Returns the checkpoint a new run's networks start from (`init_from`), read and checked
+    as a file; None when the recipe starts from scratch."""
+    source = cfg.init_from
+    if source is None:
+        return None
+    if source == "pretrained":
+        path = policies.pretrained_path(cfg.env.task)
+        if not path.is_file():
+            raise RecipeError(f"init_from=pretrained: no policy is shipped for {cfg.env.task}")
+    else:
+        path = Path(source)
+        if path.is_dir():
+            found = [path / n for n in ("checkpoint.safetensors", "policy.safetensors")]
+            path = next((p for p in found if p.is_file()), found[0])
+        if not path.is_file():
+            raise RecipeError(f"init_from {source}: no such run folder or checkpoint file")
+    tensors, metadata = policies.load_checkpoint(path)  # PolicyError when corrupt
+    if "policy" not in metadata and "modules" not in metadata:
+        raise RecipeError(f"init_from {path}: not a training checkpoint or a policy file")
+    return {"tensors": tensors, "metadata": metadata, "path": str(path)}
+
+
 def start_run(
     recipe: str | None,
     overrides: Sequence[str] = (),
@@ -176,6 +199,7 @@ def start_run(
         if (folder / "checkpoint.safetensors").exists():
             raise RecipeError(f"{folder} already holds a run; use --resume {folder} or --out")
         resumed = None
+    initial = None if resumed is not None else _initial(cfg)  # a resume keeps its own state
     env = tasks.load(
         *tasks.split_name(cfg.env.task), cfg.env.task_kwargs, cfg.env.environment_kwargs
     )
@@ -185,7 +209,7 @@ def start_run(
     cfg.logger.dir = str(folder)
     text = yaml.safe_dump({"recipe": name, **to_mapping(cfg)}, sort_keys=False)
     write_text(folder / "recipe.yaml", text)
-    return Run(name, cfg, folder, device, resumed)
+    return Run(name, cfg, folder, device, resumed, initial)
 
 
 def train(
