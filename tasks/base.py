@@ -128,7 +128,8 @@ class Worlds(abc.ABC):
     """
 
     metric_names: ClassVar[tuple[str, ...]] = ()  # what reports summarize
-    context_names: ClassVar[tuple[str, ...]] = ()  # what describes an episode's draw
+    # what describes an episode (its draw, a state at its end): per episode, not summarized
+    context_names: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, config: Any, model: Any, num_worlds: int) -> None:
         self.config = config

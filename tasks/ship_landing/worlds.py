@@ -156,10 +156,12 @@ def touchdown_metrics(sensors: Mapping[str, np.ndarray]) -> dict[str, np.ndarray
     """Returns the touchdown classification of N worlds from the state just before contact.
 
     Keys: success (bool), touchdown_vz_rel_mps, touchdown_vxy_rel_mps, tilt_deg,
-    landing_error_m, gear_on_deck (bool). Velocities are magnitudes relative to the deck point
-    under the vehicle; tilt is measured from the deck normal.
+    landing_error_m, gear_on_deck (bool), and the signed world-frame vertical velocities of the
+    vehicle and of the deck point under it, touchdown_vz_mps and touchdown_deck_vz_mps.
+    The relative velocities are magnitudes; tilt is measured from the deck normal.
     """
-    relative = sensors["linear_velocity"] - deck_point_velocity(sensors)
+    deck = deck_point_velocity(sensors)
+    relative = sensors["linear_velocity"] - deck
     vz = np.abs(relative[:, 2])
     vxy = np.linalg.norm(relative[:, :2], axis=1)
     normal = rotations.z_axis(sensors["deck_orientation"])
@@ -183,6 +185,8 @@ def touchdown_metrics(sensors: Mapping[str, np.ndarray]) -> dict[str, np.ndarray
         "tilt_deg": tilt,
         "landing_error_m": error,
         "gear_on_deck": on_deck,
+        "touchdown_vz_mps": sensors["linear_velocity"][:, 2],
+        "touchdown_deck_vz_mps": deck[:, 2],
     }
 
 
@@ -292,7 +296,15 @@ class ShipLandingWorlds(base.Worlds):
         "landing_error_m",
         "tilt_deg",
     )
-    context_names = ("sea_state", "hs_m", "tp_s", "wind_mps")
+    # the draw, and the vehicle's and deck's own vertical velocity at touchdown (signed)
+    context_names = (
+        "sea_state",
+        "hs_m",
+        "tp_s",
+        "wind_mps",
+        "touchdown_vz_mps",
+        "touchdown_deck_vz_mps",
+    )
 
     def __init__(self, config: Config, model: Any, num_worlds: int) -> None:
         super().__init__(config, model, num_worlds)
@@ -435,6 +447,8 @@ class ShipLandingWorlds(base.Worlds):
             for name in ("touchdown_vz_rel_mps", "touchdown_vxy_rel_mps", "landing_error_m"):
                 self.values[name][ids] = metrics[name]
             self.values["tilt_deg"][ids] = metrics["tilt_deg"]
+            for name in ("touchdown_vz_mps", "touchdown_deck_vz_mps"):
+                self.values[name][ids] = metrics[name]
             self.touchdown_vz[ids] = metrics["touchdown_vz_rel_mps"]
             touchdown = self.touchdown_time[ids]
             below = np.fmin(self.below_since[ids], touchdown)
