@@ -24,7 +24,7 @@ import yaml
 
 from mjland import evaluation, policies, render, tasks
 from mjland.envs.gymnasium_env import gym_id
-from mjland.evaluation import EvaluationError, suite
+from mjland.evaluation import EvaluationError, reproduce, suite
 from mjland.policies import PolicyCodeError, PolicyError
 from mjland.render import RenderBackendError
 from mjland.sim.files import WriteError
@@ -194,6 +194,27 @@ def _cmd_suite(args: argparse.Namespace) -> int:
     return _REGRESSION if comparison["flagged"] else 0
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    if args.train and args.quick:
+        raise UsageError("--train and --quick are two budgets: give one")
+    mode = "train" if args.train else "quick" if args.quick else "committed"
+    if args.episodes is not None:
+        evaluation.check_arguments(args.episodes, 7)
+    out = _output(args.out or Path("results") / "reproduce" / args.paper, "--out", ("",))
+    report = reproduce.reproduce(
+        args.paper,
+        out,
+        mode,
+        trainer=training.train_in,
+        curves=args.curves,
+        episodes=args.episodes,
+        progress=args.progress,
+    )
+    print(reproduce.format_report(report))
+    print(f"wrote {out / 'report.md'}, {out / 'report.json'} and {len(report['figures'])} figures")
+    return 0
+
+
 def _cmd_render(args: argparse.Namespace) -> int:
     domain, name = tasks.split_name(args.task)
     _output(args.out, "--out", (".mp4",))
@@ -345,6 +366,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     table.add_argument("--progress", action="store_true", help="progress bars per cell")
 
+    paper = commands.add_parser(
+        "reproduce",
+        help="a seed paper's tables and figures on mjland, beside its numbers",
+        description="Regenerates a seed paper's tables and figures into a report folder "
+        "(report.md, report.json, PNGs), each published number beside mjland's. By default "
+        "from the shipped policies and committed training logs (minutes).",
+    )
+    paper.add_argument("paper", choices=sorted(reproduce.PAPERS))
+    paper.add_argument("--out", type=Path, help="report folder (default results/reproduce/PAPER)")
+    paper.add_argument(
+        "--train", action="store_true", help="rerun every training with its recipe's budget"
+    )
+    paper.add_argument(
+        "--quick", action="store_true", help="train each run on a tiny budget (smoke check)"
+    )
+    paper.add_argument(
+        "--curves", type=Path, help="learning-curve CSVs: read, or written when training"
+    )
+    paper.add_argument("--episodes", type=int, help="episodes per evaluation (default 100)")
+    paper.add_argument("--progress", action="store_true", help="progress bars")
+
     video = commands.add_parser("render", help="render one episode to an MP4")
     policy_options(video)
     video.add_argument("--out", type=Path, default=Path("renders/episode.mp4"))
@@ -376,6 +418,7 @@ _COMMANDS = {
     "tasks": _cmd_tasks,
     "eval": _cmd_eval,
     "suite": _cmd_suite,
+    "reproduce": _cmd_reproduce,
     "render": _cmd_render,
     "train": _cmd_train,
 }

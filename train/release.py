@@ -29,8 +29,6 @@ one field a change of code, not of behaviour, may move).
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 import math
 import sys
@@ -41,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from mjland import evaluation, policies, tasks
+from mjland.evaluation.curves import scalars_table
 from mjland.sim.files import write_text
 from mjland.train import checkpoints
 from mjland.train.config import field_docs, to_mapping
@@ -92,22 +91,6 @@ def _wall_s(run_dir: Path) -> float:
         return float(metadata["wall_s"])
     start = (run_dir / "recipe.yaml").stat().st_mtime
     return (run_dir / "policy.safetensors").stat().st_mtime - start
-
-
-def scalars_table(history: Mapping[str, list[tuple[int, float]]]) -> str:
-    """Returns a run's logged scalars as one CSV: a `frames` column, then one per scalar."""
-    columns = {name: dict(points) for name, points in history.items()}
-    frames = sorted({step for values in columns.values() for step in values})
-    out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["frames", *columns])
-    for step in frames:
-        writer.writerow([step, *(_fmt(values.get(step)) for values in columns.values())])
-    return out.getvalue()
-
-
-def _fmt(value: float | None) -> str:
-    return "" if value is None else f"{value:.6g}"
 
 
 _CARD_PANELS = (

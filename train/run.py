@@ -39,6 +39,7 @@ from mjland.train.config import (
     from_mapping,
     to_mapping,
 )
+from mjland.train.logs import read_history
 
 ALGORITHMS = {"ddpg": ddpg, "dqn": dqn, "sac": sac, "ppo": ppo}
 RECIPES = {
@@ -222,3 +223,21 @@ def train(
     run = start_run(recipe, overrides, resume, out)
     summary = ALGORITHMS[run.cfg.algorithm].main(run)
     return {"run_dir": str(run.dir), **summary}
+
+
+def train_in(recipe: str, overrides: Sequence[str], folder: Path) -> tuple[Path, dict]:
+    """Trains a recipe in `folder`, continuing the run already there (a finished one is kept);
+    returns its policy (the best by its evaluations, else the last) and its logged scalars.
+    The trainer `mjland reproduce --train` runs its runs with."""
+    folder = Path(folder)
+    checkpoint = folder / "checkpoint.safetensors"
+    if checkpoint.is_file():
+        metadata = policies.read_metadata(checkpoint)
+        if metadata["frames"] < metadata["recipe"]["collector"]["total_frames"]:
+            train(recipe, resume=folder)
+    else:
+        train(recipe, overrides, out=folder)
+    best = folder / "best_policy.safetensors"
+    return (best if best.is_file() else folder / "policy.safetensors"), read_history(
+        folder / "logs"
+    )

@@ -170,10 +170,154 @@ def success_bars(
     save_figure(figure, path)
 
 
+def seed_bands(
+    groups: Mapping[str, Sequence[Mapping[str, list[tuple[int, float]]]]],
+    panels: Sequence[tuple[str, str]],
+    path: str | os.PathLike,
+    title: str,
+) -> None:
+    """Draws learning curves of groups of seeds: each group's mean over its seeds, with the
+    band between its lowest and highest seed, one panel per (scalar, title).
+
+    groups: label -> [history, ...] (one history per seed: scalar -> [(frames, value)]).
+    Seeds are compared at the frames they all logged.
+    """
+    figure = Figure(figsize=(5.0 * len(panels), 3.6))
+    axes = np.atleast_1d(figure.subplots(1, len(panels)))
+    colours = colormaps["tab10"].colors
+    for k, (label, histories) in enumerate(groups.items()):
+        for axis, (name, _) in zip(axes, panels, strict=True):
+            series = [dict(h.get(name, [])) for h in histories]
+            common = sorted(set.intersection(*(set(s) for s in series))) if series else []
+            if not common:
+                continue
+            values = np.array([[s[step] for step in common] for s in series])
+            steps = np.array(common)
+            if name.startswith("train/") and len(steps) > _SMOOTHED_POINTS:
+                width = len(steps) // _SMOOTHED_POINTS
+                kernel = np.ones(width) / width
+                values = np.array([np.convolve(v, kernel, mode="valid") for v in values])
+                steps = steps[width - 1 :]
+            colour = colours[k % len(colours)]
+            axis.plot(
+                steps,
+                values.mean(axis=0),
+                color=colour,
+                linewidth=1.4,
+                label=f"{label} ({len(histories)} seeds)",
+            )
+            axis.fill_between(
+                steps, values.min(axis=0), values.max(axis=0), color=colour, alpha=0.2, linewidth=0
+            )
+    for axis, (name, text) in zip(axes, panels, strict=True):
+        axis.set(title=text, xlabel="frames")
+        axis.xaxis.set_major_formatter(ticker.EngFormatter())
+        axis.grid(alpha=0.3)
+        if name.endswith("success_rate"):
+            axis.set_ylim(-0.02, 1.02)
+    axes[0].legend(fontsize=7)
+    figure.suptitle(f"{title} (lines: mean over seeds; bands: lowest to highest seed)")
+    save_figure(figure, path)
+
+
+def traces(
+    panels: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
+    path: str | os.PathLike,
+    title: str,
+    xlabel: str,
+    ylabel: str,
+) -> None:
+    """Draws time series, one panel per key (an episode), one line per label (a policy or a
+    reference such as the deck): panels -> label -> (x, y)."""
+    figure = Figure(figsize=(4.6 * len(panels), 3.4))
+    axes = np.atleast_1d(figure.subplots(1, len(panels), sharey=True))
+    for axis, (name, lines) in zip(axes, panels.items(), strict=True):
+        for label, (x, y) in lines.items():
+            style = {"color": "#7f7f7f", "linestyle": "--"} if label.startswith("deck") else {}
+            axis.plot(x, y, linewidth=1.3, label=label, **style)
+        axis.set(title=name, xlabel=xlabel)
+        axis.grid(alpha=0.3)
+    axes[0].set_ylabel(ylabel)
+    axes[0].legend(fontsize=7)
+    figure.suptitle(title)
+    save_figure(figure, path)
+
+
+def histograms(
+    samples: Mapping[str, Sequence[float]], path: str | os.PathLike, title: str, xlabel: str
+) -> None:
+    """Draws overlaid histograms of samples (label -> values) on shared bins."""
+    figure = Figure(figsize=(6.4, 3.8))
+    axis = figure.subplots()
+    everything = np.concatenate([np.asarray(v, dtype=float) for v in samples.values()] or [[0]])
+    bins = np.histogram_bin_edges(everything, bins=25)
+    for label, values in samples.items():
+        axis.hist(values, bins=bins, alpha=0.55, label=f"{label} (n={len(values)})")
+    axis.set(title=title, xlabel=xlabel, ylabel="episodes")
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=8)
+    save_figure(figure, path)
+
+
+def scatter(
+    points: Mapping[str, tuple[Sequence[float], Sequence[float]]],
+    path: str | os.PathLike,
+    title: str,
+    xlabel: str,
+    ylabel: str,
+) -> None:
+    """Draws labelled point clouds (label -> (x, y)) with the line y = x for reference."""
+    figure = Figure(figsize=(5.2, 4.6))
+    axis = figure.subplots()
+    for label, (x, y) in points.items():
+        axis.scatter(x, y, s=14, alpha=0.7, label=f"{label} (n={len(x)})")
+    values = np.concatenate([np.r_[x, y] for x, y in points.values()] or [[0, 1]])
+    low, high = float(np.min(values)), float(np.max(values))
+    axis.plot(
+        [low, high], [low, high], color="#7f7f7f", linewidth=0.8, linestyle="--", label="y = x"
+    )
+    axis.set(title=title, xlabel=xlabel, ylabel=ylabel)
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=8)
+    save_figure(figure, path)
+
+
+def ranges_and_points(
+    categories: Sequence[str],
+    ranges: Sequence[tuple[float, float]],
+    points: Sequence[Sequence[float]],
+    path: str | os.PathLike,
+    title: str,
+    ylabel: str,
+    range_label: str,
+    point_label: str,
+) -> None:
+    """Draws, per category, a declared range (a bar from low to high) and measured points."""
+    figure = Figure(figsize=(7.6, 4.0))
+    axis = figure.subplots()
+    x = np.arange(len(categories))
+    low = np.array([r[0] for r in ranges])
+    high = np.array([r[1] for r in ranges])
+    axis.bar(x, high - low, bottom=low, width=0.6, color="#c6dbef", label=range_label)
+    for i, values in enumerate(points):
+        jitter = np.linspace(-0.2, 0.2, len(values)) if len(values) > 1 else np.zeros(1)
+        axis.scatter(i + jitter, values, s=8, color=_BLUE, label=point_label if i == 0 else None)
+    axis.set_xticks(x, categories)
+    axis.set(title=title, ylabel=ylabel)
+    axis.grid(axis="y", alpha=0.3)
+    axis.legend(fontsize=8)
+    save_figure(figure, path)
+
+
 __all__ = [
+    "histograms",
     "learning_curves",
+    "ranges_and_points",
     "report_figure",
     "save_figure",
+    "scatter",
+    "seed_bands",
     "success_bars",
     "success_heatmap",
+    "traces",
 ]
