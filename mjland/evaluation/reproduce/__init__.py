@@ -17,6 +17,7 @@ the report compares with, also in docs/papers.md), `trainings(mode)` (the runs i
 from __future__ import annotations
 
 import datetime
+import importlib.util
 import json
 import os
 import platform
@@ -34,9 +35,9 @@ SCHEMA = "mjland.reproduce"
 SCHEMA_VERSION = 1
 MODES = ("committed", "train", "quick")
 PAPERS = {"shipboard": shipboard}
-COMMITTED = Path(__file__).resolve().parents[3] / "train" / "results" / "reproduce"
-if not COMMITTED.parent.is_dir():  # an installed wheel: train/ is mjland/train/
-    COMMITTED = Path(__file__).resolve().parents[2] / "train" / "results" / "reproduce"
+# The committed logs are package data of mjland.train (train/ in the source tree), found
+# without importing it, which sits above this layer (as mjland.policies finds the shipped ones).
+COMMITTED = Path(importlib.util.find_spec("mjland.train").origin).parent / "results" / "reproduce"
 
 _ROW = {
     "type": "object",
