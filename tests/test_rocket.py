@@ -271,6 +271,23 @@ def test_shaped_reward_terms_equal_eq4_on_hand_computed_states(
     assert rocket.reward("plain", sensors, index)[0] == pytest.approx(delta)
 
 
+def test_eq3_adds_the_papers_distance_speed_and_stability_terms_to_eq4():
+    """Eq. 3 from the observation: theta the body axis's pitch, omega the planar body rate."""
+    env = mjland.load("rocket", "discrete", {"random": 3, "reward": "eq3"})
+    policy = tasks.baseline("rocket", "discrete")
+    time_step = env.reset()
+    policy.reset(env, 3)
+    for _ in range(60):
+        time_step = env.step(policy(time_step.observation))
+        x, y, vx, vy, theta, omega = time_step.observation["rocket"][:6]
+        extra = (
+            -0.05 * (abs(x - time_step.observation["pad"][0]) + abs(y))
+            - 0.1 * (abs(vx) + abs(vy))
+            + 0.5 * (1.0 - (abs(theta) + abs(omega)))
+        )
+        assert time_step.reward == pytest.approx(_eq4(time_step.observation) + extra)
+
+
 def _eq4(observation) -> float:
     x, y, vx, vy = observation["rocket"][:4]
     return -abs(x - observation["pad"][0]) - (0.3 * abs(vx) + 0.5 * abs(vy)) - 0.1 * abs(y) - 0.05

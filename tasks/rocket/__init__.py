@@ -68,8 +68,10 @@ Observation of `gimbal_3d`:
 Rewards: `shaped` is the paper's Eq. 4, R = -|x - x_t| - (0.3 |vx| + 0.5 |vy|) - 0.1 |y| - 0.05
 + delta, with delta = +500 on landing and -200 on a crash or leaving the box, paid once on the
 terminal step (a timeout pays none). In 3-D |x - x_t| is the horizontal distance to the pad
-centre, |vx| the horizontal speed and |vy| the vertical one. `plain` is delta alone. The shaping
-uses the rocket's own velocities, as the paper writes them (the landing test uses velocities
+centre, |vx| the horizontal speed and |vy| the vertical one. `eq3` is the paper's Eq. 3: Eq. 4
+plus -0.05 (|x - x_t| + |y|) - 0.1 (|vx| + |vy|) + 0.5 (1 - (|theta| + |omega|)) per step, with
+theta the tilt (rad) and omega the body rate (rad/s). `plain` is delta alone. The shaping uses
+the rocket's own velocities, as the paper writes them (the landing test uses velocities
 relative to the pad).
 
 Episode start: altitude 15 m, x 3 m, vz -2 m/s, upright and at rest otherwise;

@@ -30,7 +30,7 @@ _FLOOR_TILT = np.radians(10.0)  # (rad) for pitch and roll: the landing tilt lim
 _FLOOR_YAW = np.pi  # (rad) for yaw
 _FLOOR_RATE = 1.0  # (rad/s) for angular rates
 
-REWARDS = ("shaped", "plain", "potential")
+REWARDS = ("shaped", "eq3", "plain", "potential")
 CONTROLS = ("thrusters", "gimbal")
 
 
@@ -64,7 +64,8 @@ class Config:
     planar: bool = options.setting(True, "x-z flight with pitch only (else a free body)")
     reward: str = options.option(
         "shaped",
-        '"shaped" (the paper\'s Eq. 4) | "plain" (terminal only) | "potential" (for learners)',
+        '"shaped" (the paper\'s Eq. 4) | "eq3" (its Eq. 3: Eq. 4 plus stability terms) | '
+        '"plain" (terminal only) | "potential" (for learners)',
         options.Values(str, choices=REWARDS),
     )
     discount: float = shaping.discount_option()

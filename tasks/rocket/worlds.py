@@ -42,6 +42,10 @@ _VX_WEIGHT = 0.3  # (1/(m/s)) per m/s of horizontal speed
 _VY_WEIGHT = 0.5  # (1/(m/s)) per m/s of vertical speed
 _ALTITUDE_WEIGHT = 0.1  # (1/m) per metre of altitude
 _STEP_PENALTY = 0.05  # (-) per step
+# reward=eq3, the paper's Eq. 3: Eq. 4 plus distance, velocity and stability terms
+_EQ3_DISTANCE_WEIGHT = 0.05  # (1/m) per metre of |x - x_t| + |y|
+_EQ3_SPEED_WEIGHT = 0.1  # (1/(m/s)) per m/s of |vx| + |vy|
+_EQ3_UPRIGHT_WEIGHT = 0.5  # (-) times 1 - (|theta| + |omega|), theta in rad, omega in rad/s
 # `potential`: terminal +-1 and potential-based shaping (docs/domains.md). Phi weighs the
 # altitude, the distance to the pad, the descent speed's error from a glide profile, the
 # horizontal speed relative to the pad and the tilt, each over the scale at which it matters.
@@ -212,6 +216,9 @@ def reward(kind: str, sensors: Mapping[str, np.ndarray], reason: np.ndarray) -> 
     (+500 landed, -200 crashed or out of bounds) is paid on that step only, since the episode
     ends there.
       shaped: the paper's Eq. 4, -|x - x_t| - (0.3 |vx| + 0.5 |vy|) - 0.1 |y| - 0.05 + delta.
+      eq3:    the paper's Eq. 3, Eq. 4 plus -0.05 (|x - x_t| + |y|) - 0.1 (|vx| + |vy|)
+              + 0.5 (1 - (|theta| + |omega|)), theta the tilt (rad), omega the body rate
+              (rad/s); its "bonus" is Eq. 4's delta, paid once (docs/domains.md).
       plain:  delta alone.
     """
     landed = reason == base.REASON_INDEX["landed"]
@@ -222,15 +229,24 @@ def reward(kind: str, sensors: Mapping[str, np.ndarray], reason: np.ndarray) -> 
     if kind == "plain":
         return delta
     velocity = sensors["linear_velocity"]
-    return (
-        -_ERROR_WEIGHT * horizontal_error(sensors)
-        - (
-            _VX_WEIGHT * np.linalg.norm(velocity[:, :2], axis=1)
-            + _VY_WEIGHT * np.abs(velocity[:, 2])
-        )
-        - _ALTITUDE_WEIGHT * np.abs(altitude(sensors))
+    horizontal, vertical = np.linalg.norm(velocity[:, :2], axis=1), np.abs(velocity[:, 2])
+    error, height = horizontal_error(sensors), np.abs(altitude(sensors))
+    shaped = (
+        -_ERROR_WEIGHT * error
+        - (_VX_WEIGHT * horizontal + _VY_WEIGHT * vertical)
+        - _ALTITUDE_WEIGHT * height
         - _STEP_PENALTY
         + delta
+    )
+    if kind == "shaped":
+        return shaped
+    tilt = np.radians(tilt_deg(sensors))
+    rate = np.linalg.norm(sensors["gyro"], axis=1)
+    return (
+        shaped
+        - _EQ3_DISTANCE_WEIGHT * (error + height)
+        - _EQ3_SPEED_WEIGHT * (horizontal + vertical)
+        + _EQ3_UPRIGHT_WEIGHT * (1.0 - (tilt + rate))
     )
 
 
