@@ -941,3 +941,53 @@ def test_init_from_refuses_networks_that_do_not_fit(tmp_path, capsys):
         ],
         "do not fit this recipe's",
     )
+
+
+def test_the_rocket_papers_per_episode_schedules_count_finished_episodes(tmp_path):
+    """epsilon decays by 0.995 per finished episode and the target is a copy of the online
+    network taken every 10 episodes (the rocket paper's settings), counted across batches."""
+    started, learner = _learner(
+        "rocket_discrete_dqn",
+        tmp_path,
+        "exploration.decay_per_episode=0.5",
+        "exploration.eps_end=0.05",
+        "loss.target_update=episodes",
+        "loss.sync_episodes=3",
+    )
+    assert learner.target is None and "episodes" in learner.modules
+
+    def batch(done_count):
+        done = torch.zeros(8, 1, dtype=torch.bool)
+        done[:done_count] = True
+        learner.count_episodes(TensorDict({"next": TensorDict({"done": done}, [8])}, [8]))
+
+    online = {k: v for k, v in learner.loss.state_dict().items() if k.startswith("value_network")}
+    for value in online.values():
+        value.add_(1.0)  # the online network moves away from its target
+    batch(2)
+    assert learner.explored(8)["train/epsilon"] == pytest.approx(0.25)  # 0.5 ** 2
+    state = learner.loss.state_dict()
+    assert not torch.equal(state["target_" + next(iter(online))], next(iter(online.values())))
+    batch(1)  # 3 episodes: the copy is due
+    assert learner.explored(8)["train/epsilon"] == pytest.approx(0.125)
+    state = learner.loss.state_dict()
+    for key, value in online.items():
+        assert torch.equal(state["target_" + key], value), key
+    batch(8)
+    assert learner.explored(8)["train/epsilon"] == pytest.approx(0.05)  # floored at eps_end
+    assert int(learner.counter.synced) == 11
+
+
+def test_a_run_on_the_per_episode_schedules_checkpoints_and_resumes_them(tmp_path):
+    switches = [
+        "exploration.decay_per_episode=0.995",
+        "loss.target_update=episodes",
+        "env.environment_kwargs={time_limit: 0.5}",  # episodes of 25 steps end in the run
+    ]
+    argv = ["train", "rocket_discrete_dqn", *_tiny("rocket_discrete_dqn"), *switches]
+    assert cli.main([*argv, "--out", str(tmp_path)]) == 0
+    tensors, metadata = policies.load_checkpoint(tmp_path / "checkpoint.safetensors")
+    assert "episodes" in metadata["modules"] and int(tensors["episodes.episodes"]) > 0
+    epsilon = _scalars(tmp_path, "train/epsilon")[-1][1]
+    assert epsilon == pytest.approx(0.995 ** int(tensors["episodes.episodes"]), rel=1e-5)
+    assert cli.main(["train", "--resume", str(tmp_path), "collector.total_frames=256"]) == 0

@@ -248,12 +248,17 @@ def initialise_networks(
         return "every network and its target"
     policy = {k.removeprefix("policy."): v for k, v in tensors.items() if k.startswith("policy.")}
     _load(network, policy, where, strict=True)
+    copy_to_targets(loss)
+    return "the greedy network (targets copied from it)"
+
+
+def copy_to_targets(loss: torch.nn.Module) -> None:
+    """Copies every online network of a TorchRL loss into its target (`target_<name>_params`)."""
     state = loss.state_dict()
     for key, target in state.items():
         online = key.removeprefix("target_")
         if key.startswith("target_") and "network_params." in key and online in state:
             target.copy_(state[online])
-    return "the greedy network (targets copied from it)"
 
 
 def _load(

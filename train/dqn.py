@@ -37,7 +37,7 @@ from torchrl.modules import EGreedyModule, QValueModule
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 
 from mjland import policies
-from mjland.train import envs, loop, replay
+from mjland.train import checkpoints, envs, loop, replay
 from mjland.train.config import Recipe, RecipeError, Run, doc, hidden_sizes, section
 
 
@@ -69,6 +69,13 @@ class Exploration:
     hold_steps: int = doc(
         1, "steps each random action is held for (1: plain epsilon-greedy)", low=1
     )
+    decay_per_episode: float = doc(
+        0.0,
+        "epsilon = max(eps_end, eps_start * this ** finished episodes), the rocket paper's "
+        "schedule (0.995); 0: linear over annealing_frames",
+        low=0,
+        high=1,
+    )
 
 
 @dataclasses.dataclass
@@ -79,11 +86,18 @@ class Loss:
     double: bool = doc(False, "Double DQN targets")
     n_steps: int = doc(1, "n-step returns (1: plain TD(0); DQfD uses it for J_n)", low=1)
     loss_function: Literal["l2", "smooth_l1"] = doc("smooth_l1", "TD loss")
-    target_update: Literal["soft", "hard"] = doc("soft", "target network update")
+    target_update: Literal["soft", "hard", "episodes"] = doc(
+        "soft", "target network update: soft, hard every N updates, or every N episodes"
+    )
     tau: float = doc(
         0.01, "soft update: target += tau (online - target) each update", above=0, high=1
     )
     hard_update_interval: int = doc(1000, "hard update: updates between copies", low=1)
+    sync_episodes: int = doc(
+        10,
+        "target_update=episodes: finished episodes between copies (the rocket paper: 10)",
+        low=1,
+    )
 
 
 @dataclasses.dataclass
@@ -225,9 +239,21 @@ def make_loss(run: Run, actor: TensorDictSequential, action_spec: Any) -> tuple:
     loss.make_value_estimator(gamma=cfg.gamma)
     if cfg.target_update == "soft":
         target = SoftUpdate(loss, tau=cfg.tau)
-    else:
+    elif cfg.target_update == "hard":
         target = HardUpdate(loss, value_network_update_interval=cfg.hard_update_interval)
+    else:  # copied every sync_episodes finished episodes (Learner.explored), not per update
+        target = None
     return loss, target
+
+
+class EpisodeCounter(torch.nn.Module):
+    """Finished training episodes and the count at the last target copy (buffers, so that
+    checkpoints carry them): what the per-episode schedules count in."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.register_buffer("episodes", torch.zeros((), dtype=torch.int64))
+        self.register_buffer("synced", torch.zeros((), dtype=torch.int64))
 
 
 # -- n-step returns and DQfD. ----------------------------------------------------------------
@@ -374,6 +400,10 @@ class Learner:
         self.loss_fn = loop.compiled(run, self.loss)
         self.optimizers = {"q": self.optimizer}
         self.modules = {"loss": self.loss, "exploration": self.greedy}
+        self.per_episode = cfg.exploration.decay_per_episode > 0 or self.target is None
+        self.counter = EpisodeCounter()
+        if self.per_episode:  # only then: older checkpoints have no such module
+            self.modules["episodes"] = self.counter
         self.action = {"kind": "discrete"}
         self.nstep = cfg.loss.n_steps > 1 or cfg.dqfd.enabled
         self.windows = NStepWindows(self.keys, cfg.loss.gamma, cfg.loss.n_steps)
@@ -411,6 +441,7 @@ class Learner:
         one-hot comes out int64 whatever the spec). With n-step returns a batch's last n-1
         steps per world come with the next batch, their windows complete (NStepWindows).
         """
+        self.count_episodes(batch)
         data = batch.select(*self.stored).clone()
         data["action"] = data["action"].to(self.action_spec.dtype)
         if self.nstep:
@@ -419,9 +450,24 @@ class Learner:
         data["demo"] = torch.zeros(*data.shape, 1, dtype=torch.bool)
         return data
 
+    def count_episodes(self, batch: TensorDictBase) -> None:
+        """Adds the episodes a collected batch finished to the per-episode schedules' count."""
+        if self.per_episode:
+            self.counter.episodes += int(batch["next", "done"].sum())
+
     def explored(self, frames: int) -> dict[str, float]:
-        """Anneals epsilon; returns it."""
-        self.greedy.step(frames)
+        """Anneals epsilon (per frame, or per finished episode) and copies the target network
+        when its episodes are due; returns epsilon."""
+        cfg = self.run.cfg
+        episodes = int(self.counter.episodes)
+        if cfg.exploration.decay_per_episode > 0:
+            decayed = cfg.exploration.eps_start * cfg.exploration.decay_per_episode**episodes
+            self.greedy.eps.fill_(max(cfg.exploration.eps_end, decayed))
+        else:
+            self.greedy.step(frames)
+        if self.target is None and episodes - int(self.counter.synced) >= cfg.loss.sync_episodes:
+            checkpoints.copy_to_targets(self.loss)
+            self.counter.synced.fill_(episodes)
         return {"train/epsilon": float(self.greedy.eps)}
 
     def losses(self, sample: TensorDictBase) -> tuple[torch.Tensor, dict[str, float], torch.Tensor]:
@@ -467,7 +513,8 @@ class Learner:
             norms = [p.grad.norm() for p in parameters if p.grad is not None]
             parts["train/grad_norm"] = float(torch.stack(norms).norm()) if norms else 0.0
         self.optimizer.step()
-        self.target.step()
+        if self.target is not None:
+            self.target.step()
         replay.update_priorities(buffer, sample, td_error, self.bonus)
         return parts
 
