@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from mjland import tasks
+from mjland.tasks.rocket import worlds
 
 SHAPED = [
     (domain, task)
@@ -78,3 +79,40 @@ def test_the_shaped_reward_leaves_the_outcome_alone(domain, task):
     shaped = _episode(domain, task, "potential", 3)[3]
     original = _episode(domain, task, paper, 3)[3]
     assert shaped == original
+
+
+@pytest.mark.parametrize(
+    "excess, expected", [(-0.2, 0.75), (0.0, 0.75), (1.0, 0.375), (2.0, 0.0), (5.0, 0.0)]
+)
+def test_a_graded_crash_gives_back_less_the_farther_outside_the_landing_limits(excess, expected):
+    back = worlds.graded_crash(np.array([excess, np.nan]), grading=0.75)
+    np.testing.assert_allclose(back, [expected, 0.0])  # NaN: no touchdown (out of bounds)
+
+
+def test_crash_grading_changes_only_a_crashs_terminal_reward():
+    """The same crashing episode: the graded penalty is -1 plus what landing_excess earns
+    back, every other step identical, and the outcome the same."""
+
+    def run(grading):
+        env = tasks.load(
+            "rocket", "discrete", {"random": 2, "reward": "potential", "crash_grading": grading}
+        )
+        pilot = tasks.baseline("rocket", "discrete")
+        time_step, rewards = env.reset(), []
+        pilot.reset(env, 2)
+        while not time_step.last():
+            low = time_step.observation["rocket"][1] < 0.3  # engines off for the last 0.3 m
+            time_step = env.step(0 if low else pilot(time_step.observation))
+            rewards.append(time_step.reward)
+        excess = float(worlds.landing_excess(env.task.worlds.values)[0])
+        outcome = env.task.outcome(env.physics)
+        env.close()
+        return np.array(rewards), outcome, excess
+
+    plain, outcome, excess = run(0.0)
+    graded, graded_outcome, _ = run(0.5)
+    assert outcome == graded_outcome and outcome["reason"] == "crashed"
+    np.testing.assert_array_equal(plain[:-1], graded[:-1])
+    assert 0.0 < excess < 2.0  # a near miss: some of the penalty comes back
+    back = 0.5 * (1.0 - excess / 2.0)
+    assert graded[-1] - plain[-1] == pytest.approx(back, abs=1e-12)
