@@ -288,6 +288,35 @@ BAD_COMMAND_LINES = [
         ["train", "rocket_gimbal_ddpg", "--out", "{tmp}/run"],
         "already holds a run",
     ),
+    (
+        "init-from a missing run",
+        ["train", "rocket_discrete_dqn", "--init-from", "{tmp}/nothing"],
+        "no such run folder or checkpoint file",
+    ),
+    (
+        "init-from beside --resume",
+        ["train", "--resume", "{tmp}/run", "--init-from", "pretrained"],
+        "--init-from starts a new run",
+    ),
+    ("suite task unknown", ["suite", "--tasks", "rocket/nope"], "unknown task 'rocket/nope'"),
+    ("suite policy kind unknown", ["suite", "--policies", "pid"], "unknown suite policy 'pid'"),
+    (
+        "suite condition unknown",
+        ["suite", "--conditions", "storm"],
+        "no selected task has the condition 'storm'",
+    ),
+    (
+        "suite comparison that is no suite",
+        ["suite", "--compare", "{tmp}/json.safetensors", "--results", "{tmp}/json.safetensors"],
+        "is not a suite.json",
+    ),
+    (
+        "suite results without --compare",
+        ["suite", "--results", "{tmp}/json.safetensors"],
+        "give --compare too",
+    ),
+    ("unknown paper", ["reproduce", "rocketry"], "invalid choice: 'rocketry'"),
+    ("two reproduction budgets", ["reproduce", "shipboard", "--train", "--quick"], "two budgets"),
 ]
 
 
