@@ -197,23 +197,31 @@ class WorldBatch:
         truncated = (self.steps >= self.step_limit) & ~terminated
         return worlds.rewards(sim), terminated, truncated
 
-    def observation(self) -> dict[str, np.ndarray]:
+    def observation(self, worlds: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Returns every world's observation (fresh arrays: the batch's buffers get reused).
 
         Only the worlds that changed since the last call (through `step` or `reset`) are
         observed again: after a partial reset, just the reset ones (`Worlds.observe_worlds`),
         so each state is observed once and a world's renders and detector noise follow its
-        dm_control env's.
+        dm_control env's. `worlds` (indices) observes those alone: the others keep their last
+        values and stay due (an evaluation passes the worlds whose episode still runs, which
+        spares the renders of the finished ones).
         """
-        stale = self._stale
-        if self._observed is None or stale.all():
+        stale = self._stale.copy()
+        if worlds is not None:
+            stale &= np.isin(np.arange(self.num_worlds), worlds)
+        if self._observed is None:  # the first call observes every world
+            observed = self.worlds.observations(self.sim)
+            self._observed = {name: np.array(value) for name, value in observed.items()}
+            stale[:] = True
+        elif stale.all():
             observed = self.worlds.observations(self.sim)
             self._observed = {name: np.array(value) for name, value in observed.items()}
         elif stale.any():
             ids = np.flatnonzero(stale)
             for name, value in self.worlds.observations(self.sim, ids).items():
                 self._observed[name][ids] = value
-        stale[:] = False
+        self._stale[stale] = False
         return {name: value.copy() for name, value in self._observed.items()}
 
     def outcome(self, truncated: np.ndarray) -> dict[str, np.ndarray]:

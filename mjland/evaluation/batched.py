@@ -118,7 +118,7 @@ def _run(
     running = np.ones(count, dtype=bool)
     actions: list[np.ndarray] = [np.zeros(0)] * count
     while running.any():
-        observation = batch.observation()
+        observation = batch.observation(np.flatnonzero(running))  # finished: not rendered
         for i in np.flatnonzero(running):
             seen = _world_observation(observation, i)
             if i < recorded:
