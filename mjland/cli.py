@@ -183,7 +183,9 @@ def _cmd_suite(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
 
-        results = suite.run_suite(cells, args.episodes, args.seed, args.progress, report)
+        results = suite.run_suite(
+            cells, args.episodes, args.seed, args.progress, report, workers=args.workers
+        )
         print(suite.format_suite(results))
         written = suite.write_suite(results, args.out)
         print("wrote " + ", ".join(str(p) for p in written))
@@ -365,6 +367,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--results", type=Path, metavar="NEW.json", help="compare this suite.json, not a new run"
     )
     table.add_argument("--progress", action="store_true", help="progress bars per cell")
+    table.add_argument("--workers", type=int, default=1, help="processes evaluating cells at once")
 
     paper = commands.add_parser(
         "reproduce",

@@ -179,3 +179,21 @@ def test_suite_bad_input_exits_2_in_one_line(capsys, tmp_path):
         assert cli.main(argv) == 2, argv
         err = capsys.readouterr().err
         assert err.startswith("mjland: error: ") and err.count("\n") == 1, err
+
+
+def test_workers_evaluate_the_same_cells_in_parallel(small_suite):
+    """Two processes give the records one gives (but for the time taken), in the cells' order."""
+    cells = suite.plan(["rocket/gimbal"], None, ["default", "static_pad"])
+    parallel = suite.run_suite(cells, episodes=2, seed=7, workers=2)
+    assert parallel["workers"] == 2
+    serial = suite.load_suite(small_suite / "suite.json")
+    timing = ("wall_s", "episodes_per_s")
+    expected = [
+        {k: v for k, v in c.items() if k not in timing}
+        for c in serial["cells"]
+        if c["task"] == "rocket/gimbal"
+    ]
+    got = [{k: v for k, v in c.items() if k not in timing} for c in parallel["cells"]]
+    assert got == expected
+    with pytest.raises(EvaluationError, match="workers"):
+        suite.run_suite(cells, episodes=2, workers=0)

@@ -18,9 +18,11 @@ no longer overlap: the regression check to run before publishing results.
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import datetime
 import json
+import multiprocessing
 import os
 import platform
 import time
@@ -271,16 +273,29 @@ def run_suite(
     seed: int = CARD_SEED,
     progress: bool = False,
     on_cell: Callable[[dict[str, Any]], None] | None = None,
+    workers: int = 1,
 ) -> dict[str, Any]:
-    """Evaluates every cell; returns the suite (SUITE_SCHEMA). `on_cell` sees each record."""
+    """Evaluates every cell; returns the suite (SUITE_SCHEMA). `on_cell` sees each record as
+    it comes. `workers` > 1 evaluates cells in that many processes at once (each cell's
+    episodes are the same whichever process runs it); the records keep the cells' order."""
     protocol.check_arguments(episodes, seed)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise protocol.EvaluationError(f"workers must be an integer >= 1, got {workers!r}")
     started = time.perf_counter()
-    records = []
-    for cell in cells:
-        record = run_cell(cell, episodes, seed, progress)
-        records.append(record)
-        if on_cell is not None:
-            on_cell(record)
+    records: list[dict[str, Any]] = []
+    if workers == 1:
+        for cell in cells:
+            records.append(run_cell(cell, episodes, seed, progress))
+            if on_cell is not None:
+                on_cell(records[-1])
+    else:
+        context = multiprocessing.get_context("spawn")  # no GL context or torch state forked
+        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
+            futures = [pool.submit(run_cell, cell, episodes, seed) for cell in cells]
+            for future in concurrent.futures.as_completed(futures):
+                if on_cell is not None:
+                    on_cell(future.result())
+            records = [future.result() for future in futures]
     return {
         "schema": SCHEMA,
         "schema_version": SCHEMA_VERSION,
@@ -291,6 +306,7 @@ def run_suite(
         f"{platform.system()}",
         "versions": protocol.versions(),
         "wall_s": time.perf_counter() - started,
+        "workers": workers,
         "cells": records,
     }
 
