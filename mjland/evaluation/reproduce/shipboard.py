@@ -35,6 +35,7 @@ RECIPE = "ship_landing_vertical_ddpg"  # the shipped policy's recipe (TD3, rewar
 REWARDS = ("sparse", "distance", "scaled", "potential")  # the paper's three, then mjland's
 SEEDS = (1073741824, 1074741824, 1075741824)
 _TRACED = 3  # (-) episodes whose trajectories Fig. 7 draws
+_TRACED_SEA = 5  # WMO code of Fig. 7's episodes: a rough sea, so the deck heaves
 _BELOW = 5.0  # (m) Fig. 7 and Table 3's "below 5 m"
 _WAVE_DRAWS = 24  # (-) sea draws per WMO code for Fig. 5
 _WAVE_SECONDS = 1200.0  # (s) of synthesized elevation per draw
@@ -75,8 +76,9 @@ def _learned_policy(context: Context) -> tuple[str, str]:
 
 
 def _trace(policy: str, seed: int) -> dict[str, np.ndarray]:
-    """Runs one episode; returns time, deck heave and gear height above the deck's mean."""
-    env = tasks.load("ship_landing", "vertical", {"random": seed})
+    """Runs one episode at Fig. 7's sea state; returns time, deck heave and the gear's height
+    above the deck's mean level."""
+    env = tasks.load("ship_landing", "vertical", {"random": seed, "sea_state": _TRACED_SEA})
     resolved = policies.resolve(policy, TASK)
     try:
         time_step = env.reset()
@@ -183,7 +185,7 @@ def build(context: Context) -> dict[str, Any]:
             groups,
             (
                 ("eval/success_rate", "evaluation success rate (eval seeds)"),
-                ("train/episode_return", "training episode return (each reward's own scale)"),
+                ("train/success_rate", "training episodes landed"),
             ),
             context.figure(
                 "fig6_rewards.png",
@@ -212,7 +214,7 @@ def build(context: Context) -> dict[str, Any]:
             "fig7_trajectories.png",
             "Fig. 7: the gear's height over the deck's mean "
             "level from 5 m above the deck to touchdown, PID and the learned policy "
-            "on the same episodes (same sea), with the deck's heave",
+            f"on the same episodes at sea state {_TRACED_SEA}, with the deck's heave",
         ),
         "ship_landing/vertical: the last 5 m",
         "time (s)",
