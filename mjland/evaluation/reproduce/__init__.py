@@ -171,7 +171,7 @@ def reproduce(
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "versions": protocol.versions(),
         "curves": {
-            "folder": str(curve_folder),
+            "folder": _shown(curve_folder),
             "runs": {
                 t.label: {
                     "recipe": t.recipe,
@@ -187,6 +187,14 @@ def reproduce(
     write_text(folder / "report.json", json.dumps(report, indent=2) + "\n")
     write_text(folder / "report.md", format_report(report) + "\n")
     return report
+
+
+def _shown(path: Path) -> str:
+    """Returns a path as a report shows it: relative to the current folder when inside it."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
 
 
 def _cell(value: Any, unit: str = "") -> str:

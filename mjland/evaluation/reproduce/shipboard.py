@@ -39,6 +39,13 @@ _TRACED_SEA = 5  # WMO code of Fig. 7's episodes: a rough sea, so the deck heave
 _BELOW = 5.0  # (m) Fig. 7 and Table 3's "below 5 m"
 _WAVE_DRAWS = 24  # (-) sea draws per WMO code for Fig. 5
 _WAVE_SECONDS = 1200.0  # (s) of synthesized elevation per draw
+_WHY_REWARD = {
+    "paper": "The paper shows curves, not numbers. Its constants are not given, so these are "
+    "mjland's forms of its rewards (docs/domains.md); with TD3 at 0.1 s and gamma 0.98 none "
+    "led to a landing in the recipe's 150k frames.",
+    "potential": "mjland's reward, not in the paper: the terminal +-1 with potential-based "
+    "shaping (the shipped policy's).",
+}
 _WHY = {
     "pid": "The paper gives neither its PID's gains nor its start height. mjland's PID "
     "tracks the deck's heave (rate feed-forward) on a descent-rate schedule, from a 15 m start "
@@ -180,6 +187,17 @@ def build(context: Context) -> dict[str, Any]:
         for reward in REWARDS
     }
     groups = {reward: histories for reward, histories in groups.items() if histories}
+    for reward, histories in groups.items():
+        finals = [h["eval/success_rate"][-1][1] for h in histories if h.get("eval/success_rate")]
+        rows.append(
+            {
+                "quantity": f"Fig. 6: last evaluation's success, {reward} reward "
+                f"(mean of {len(finals)} seeds)",
+                "paper": None,
+                "mjland": f"{np.mean(finals):.0%}" if finals else None,
+                "why": _WHY_REWARD.get(reward, _WHY_REWARD["paper"]),
+            }
+        )
     if groups:
         plots.seed_bands(
             groups,
