@@ -219,7 +219,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _cmd_render(args: argparse.Namespace) -> int:
     domain, name = tasks.split_name(args.task)
-    _output(args.out, "--out", (".mp4",))
+    _output(args.out, "--out", (".mp4", ".gif"))
     if args.still:
         _output(args.still, "--still", (".png",))
     for option in ("fps", "far"):
@@ -390,7 +390,7 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--episodes", type=int, help="episodes per evaluation (default 100)")
     paper.add_argument("--progress", action="store_true", help="progress bars")
 
-    video = commands.add_parser("render", help="render one episode to an MP4")
+    video = commands.add_parser("render", help="render one episode to an MP4 (or a looping GIF)")
     policy_options(video)
     video.add_argument("--out", type=Path, default=Path("renders/episode.mp4"))
     video.add_argument("--camera", help="camera name (default: the task's video camera)")

@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from mjland import cli
@@ -51,6 +52,26 @@ def test_console_script_reports_bad_input_without_a_traceback():
     assert result.stderr.strip().splitlines() == [
         "mjland: error: unknown task 'ship_landing/nope'; known: vertical, full"
     ]
+
+
+def test_render_writes_a_looping_gif(capsys, tmp_path):
+    import imageio.v3 as iio
+
+    from mjland import render
+
+    try:
+        render.select_backend()
+    except render.RenderBackendError as error:
+        pytest.skip(f"no GL backend: {error}")
+    gif = tmp_path / "episode.gif"
+    argv = ["render", "rocket/gimbal", "--policy", "scripted", "--width", "96", "--height", "72"]
+    status, printed, _ = _run(capsys, *argv, "--fps", "10", "--out", str(gif))
+    assert status == 0 and "landed" in printed
+    frames = iio.imread(gif, index=None)
+    assert frames.shape[0] > 20 and frames.shape[1:] == (72, 96, 3)
+    meta = iio.immeta(gif)
+    assert meta["loop"] == 0 and meta["duration"] == 100  # for ever, 10 frames a second
+    assert frames[0].std() > 0 and not np.array_equal(frames[0], frames[-1])
 
 
 def test_render_writes_an_mp4_with_a_depth_panel(capsys, tmp_path):

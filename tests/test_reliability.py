@@ -192,8 +192,8 @@ BAD_COMMAND_LINES = [
     ),
     (
         "video path of another kind",
-        ["render", "rocket/gimbal", "--out", "{tmp}/a.gif"],
-        "expected .mp4",
+        ["render", "rocket/gimbal", "--out", "{tmp}/a.avi"],
+        "expected .mp4 or .gif",
     ),
     ("video path that is a folder", ["render", "rocket/gimbal", "--out", "{tmp}/run.mp4"], ""),
     (

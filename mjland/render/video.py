@@ -1,4 +1,5 @@
-"""Video and still files: H.264 MP4 through imageio-ffmpeg, PNG; both written atomically."""
+"""Video and still files: H.264 MP4 through imageio-ffmpeg, looping GIF, PNG; all written
+atomically."""
 
 from __future__ import annotations
 
@@ -23,16 +24,19 @@ def _even(frame: np.ndarray) -> np.ndarray:
 
 
 def write_video(path: str | os.PathLike[str], frames: Iterable[np.ndarray], fps: float) -> Path:
-    """Writes uint8 (H, W, 3) frames as an H.264 (yuv420p) MP4 and returns its path.
+    """Writes uint8 (H, W, 3) frames as an H.264 (yuv420p) MP4, or a looping GIF when `path`
+    ends in .gif, and returns its path.
 
-    Frames are streamed, so `frames` may be a generator. All frames must share one size; an odd
-    height or width is padded by one repeated pixel row/column, since yuv420p needs even sizes.
-    Parent folders are created. The video is written to a temporary file beside `path` and
-    renamed at the end, so a crash never leaves a truncated file at `path`.
+    MP4 frames are streamed, so `frames` may be a generator. All frames must share one size; an
+    odd height or width is padded by one repeated pixel row/column, since yuv420p needs even
+    sizes. Parent folders are created. The video is written to a temporary file beside `path`
+    and renamed at the end, so a crash never leaves a truncated file at `path`.
     """
     if not fps > 0:
         raise ValueError(f"fps must be positive, got {fps}")
     target = Path(path)
+    if target.suffix.lower() == ".gif":
+        return _write_gif(target, frames, fps)
     with atomic_path(target) as temporary:
         writer = None
         try:
@@ -62,6 +66,22 @@ def write_video(path: str | os.PathLike[str], frames: Iterable[np.ndarray], fps:
         finally:
             if writer is not None:
                 writer.close()
+    return target
+
+
+def _write_gif(target: Path, frames: Iterable[np.ndarray], fps: float) -> Path:
+    """Writes frames as a GIF that loops for ever (Pillow through imageio), atomically."""
+    checked = []
+    for i, frame in enumerate(frames):
+        frame = check_rgb_image(frame, f"video frame {i}")
+        if checked and frame.shape != checked[0].shape:
+            first = checked[0].shape
+            raise ValueError(f"video frame {i} has shape {frame.shape}, frame 0 had {first}")
+        checked.append(frame)
+    if not checked:
+        raise ValueError(f"no frames to write to {target}")
+    with atomic_path(target) as temporary:
+        iio.imwrite(temporary, np.stack(checked), extension=".gif", duration=1000.0 / fps, loop=0)
     return target
 
 
