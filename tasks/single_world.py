@@ -214,14 +214,18 @@ class WorldsTask(suite_base.Task):
         return result
 
 
-def fresh_observation(arrays: Mapping[str, np.ndarray]) -> collections.OrderedDict:
-    """Returns the first world of per-world arrays as an OrderedDict of fresh arrays.
+def fresh_observation(arrays: Mapping[str, np.ndarray], world: int = 0) -> collections.OrderedDict:
+    """Returns one world (the first by default) of per-world arrays as an OrderedDict of fresh
+    arrays, as the dm_control env gives it.
 
     Vectors become float64 (dm_control's convention); images (two or more axes per world)
     keep their dtype (depth float32, RGB uint8).
     """
     return collections.OrderedDict(
-        (name, np.array(value[0]) if value.ndim >= 3 else np.array(value[0], dtype=np.float64))
+        (
+            name,
+            np.array(value[world]) if value.ndim >= 3 else np.array(value[world], dtype=np.float64),
+        )
         for name, value in arrays.items()
     )
 

@@ -20,6 +20,7 @@ import numpy as np
 from mjland import policies, tasks
 from mjland.envs.batch import WorldBatch
 from mjland.evaluation import protocol
+from mjland.tasks.single_world import fresh_observation
 
 _WORLDS = 128  # (-) most worlds per batch: more only adds to the longest episode's wait
 
@@ -120,7 +121,7 @@ def _run(
     while running.any():
         observation = batch.observation(np.flatnonzero(running))  # finished: not rendered
         for i in np.flatnonzero(running):
-            seen = _world_observation(observation, i)
+            seen = fresh_observation(observation, i)  # as the dm_control env gives it
             if i < recorded:
                 traces[i].append(float(np.ravel(seen[key])[index]))
             actions[i] = np.asarray(copies[i](seen))
@@ -132,14 +133,6 @@ def _run(
             if bar is not None:
                 bar.update(1)
     return rows, traces
-
-
-def _world_observation(observation: Mapping[str, np.ndarray], i: int) -> dict[str, np.ndarray]:
-    """Returns world i's observation as the dm_control env gives it (vectors as float64)."""
-    return {
-        name: np.array(value[i]) if value.ndim >= 3 else np.array(value[i], dtype=np.float64)
-        for name, value in observation.items()
-    }
 
 
 def _row(batch: WorldBatch, i: int, seed: int, episode_return: float, truncated: bool) -> dict:
