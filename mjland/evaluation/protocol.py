@@ -70,14 +70,17 @@ def unit_of(metric: str) -> str:
 
 
 def summarize(values: list[float | None], unit: str = "") -> dict[str, Any]:
-    """Returns mean / median / p95 over the values that apply (None is left out)."""
+    """Returns mean / median / p95 / min / max over the values that apply (None is left out)."""
     present = np.array([v for v in values if v is not None], dtype=float)
     if present.size == 0:
-        return {"mean": None, "median": None, "p95": None, "count": 0, "unit": unit}
+        empty = dict.fromkeys(("mean", "median", "p95", "min", "max"))
+        return {**empty, "count": 0, "unit": unit}
     return {
         "mean": float(present.mean()),
         "median": float(np.median(present)),
         "p95": float(np.percentile(present, 95)),
+        "min": float(present.min()),
+        "max": float(present.max()),
         "count": int(present.size),
         "unit": unit,
     }

@@ -207,32 +207,11 @@ def _algorithm(task: str, policy: str) -> str:
         return "network"
 
 
-def _statistics(values: Iterable[float | None], unit: str) -> dict[str, Any]:
-    """Returns mean / median / p95 / min / max / count over the values that apply."""
-    present = np.array([v for v in values if v is not None], dtype=float)
-    if present.size == 0:
-        empty = dict.fromkeys(("mean", "median", "p95", "min", "max"))
-        return {**empty, "count": 0, "unit": unit}
-    return {
-        "mean": float(present.mean()),
-        "median": float(np.median(present)),
-        "p95": float(np.percentile(present, 95)),
-        "min": float(present.min()),
-        "max": float(present.max()),
-        "count": int(present.size),
-        "unit": unit,
-    }
-
-
 def cell_record(cell: Cell, report: Mapping[str, Any], runner: str) -> dict[str, Any]:
     """Returns a cell's suite.json record from its evaluation report."""
     rows = report["per_episode"]
     returns = np.array([row["return"] for row in rows], dtype=float)
-    metrics = {
-        name: _statistics((row.get(name) for row in rows), stats["unit"])
-        for name, stats in report["metrics"].items()
-        if name != "return"
-    }
+    metrics = {name: stats for name, stats in report["metrics"].items() if name != "return"}
     wall = float(report["wall_s"])
     return {
         "task": cell.task,
