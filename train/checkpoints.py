@@ -199,9 +199,7 @@ def restore_training(
     """
     tensors, metadata = run.resumed["tensors"], run.resumed["metadata"]
     for key, module in modules.items():
-        prefix = f"{key}."
-        state = {k.removeprefix(prefix): v for k, v in tensors.items() if k.startswith(prefix)}
-        module.load_state_dict(state)
+        module.load_state_dict(_section(tensors, key))
     states = policies.unpack_state(metadata["optimizers"], tensors)
     for key, optimizer in optimizers.items():
         optimizer.load_state_dict(states[key])
@@ -210,6 +208,12 @@ def restore_training(
     if metadata.get("buffer_saved") and path is not None:
         replay.load_buffer(buffer, path)
     return metadata.get("extra", {})
+
+
+def _section(tensors: Mapping[str, torch.Tensor], key: str) -> dict[str, torch.Tensor]:
+    """Returns the tensors a checkpoint saved under `key.` (one module's), without the prefix."""
+    prefix = f"{key}."
+    return {k.removeprefix(prefix): v for k, v in tensors.items() if k.startswith(prefix)}
 
 
 def _network_state(module: torch.nn.Module) -> dict[str, torch.Tensor]:
@@ -232,11 +236,7 @@ def initialise_networks(
     tensors, metadata, where = source["tensors"], source["metadata"], source["path"]
     loss = modules["loss"]
     if "loss" in metadata.get("modules", ()):
-        theirs = {
-            k.removeprefix("loss."): v
-            for k, v in tensors.items()
-            if k.startswith("loss.") and "network_params." in k
-        }
+        theirs = {k: v for k, v in _section(tensors, "loss").items() if "network_params." in k}
         ours = _network_state(loss)
         if set(theirs) != set(ours):
             differing = sorted(set(ours) ^ set(theirs))[0]
@@ -246,8 +246,7 @@ def initialise_networks(
             )
         _load(loss, theirs, where, strict=False)  # the networks only, not the loss's settings
         return "every network and its target"
-    policy = {k.removeprefix("policy."): v for k, v in tensors.items() if k.startswith("policy.")}
-    _load(network, policy, where, strict=True)
+    _load(network, _section(tensors, "policy"), where, strict=True)
     copy_to_targets(loss)
     return "the greedy network (targets copied from it)"
 
