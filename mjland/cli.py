@@ -200,8 +200,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.train and args.quick:
         raise UsageError("--train and --quick are two budgets: give one")
     mode = "train" if args.train else "quick" if args.quick else "committed"
-    if args.episodes is not None:
-        evaluation.check_arguments(args.episodes, 7)
     out = _output(args.out or Path("results") / "reproduce" / args.paper, "--out", ("",))
     report = reproduce.reproduce(
         args.paper,

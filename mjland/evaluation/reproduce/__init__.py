@@ -144,7 +144,8 @@ def reproduce(
     if mode not in MODES:
         raise protocol.EvaluationError(f"unknown mode {mode!r}; known: {', '.join(MODES)}")
     module = PAPERS[paper]
-    episodes = episodes or (3 if mode == "quick" else 100)
+    if episodes is None:
+        episodes = 3 if mode == "quick" else 100
     protocol.check_arguments(episodes, seed)
     folder = Path(out)
     trainings = module.trainings(mode)
