@@ -33,6 +33,7 @@ def test_batched_evaluation_repeats_evaluate_episode_for_episode(task):
         task, "pretrained", episodes=3, seed=11, task_kwargs=kwargs, worlds=2
     )
     assert _without_wall(batched) == _without_wall(single)
+    json.dumps(batched)  # what mjland eval --out writes: plain numbers, not numpy's
 
 
 @pytest.mark.parametrize("task", ["rocket/gimbal_3d", "intercept/state"])

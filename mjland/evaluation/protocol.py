@@ -216,10 +216,10 @@ def assemble_report(
 
 def episode_row(seed: int, outcome: Mapping[str, Any], episode_return: float, steps: int) -> dict:
     """Returns one episode's row of a report: seed, success, reason, metrics, return, steps."""
-    row = {"seed": seed, "success": bool(outcome["success"])}
+    row = {"seed": int(seed), "success": bool(outcome["success"])}  # int: numpy's are not JSON
     row.update({k: v for k, v in outcome.items() if k != "success"})
     row["return"] = episode_return
-    row["steps"] = steps
+    row["steps"] = int(steps)
     return row
 
 
