@@ -123,7 +123,7 @@ def input_statistics(env: Env, seed: int) -> dict[str, tuple[list[float], list[f
         try:
             for key in keys:
                 norm = ObservationNorm(in_keys=[key], standard_normal=True)
-                transformed = TransformedEnv(base, norm)
+                transformed = TransformedEnv(base, norm, auto_unwrap=False)
                 norm.init_stats(num_iter=_STATISTICS_STEPS, reduce_dim=(0, 1), cat_dim=1)
                 std = torch.clamp(norm.scale.reshape(-1), min=_MIN_SPREAD)
                 statistics[key] = (norm.loc.reshape(-1).tolist(), std.tolist())
