@@ -24,12 +24,12 @@ _IDS = [f"{domain}/{task}" for domain, task in SHAPED]
 _DISCOUNT = 0.97
 
 
-def _episode(domain, task, reward, seed, step_cost=0.0):
+def _episode(domain, task, reward, seed, step_cost=0.0, discount=_DISCOUNT):
     """Runs one episode of random actions; returns rewards, shaping terms, Phi(s_0), outcome
     and whether it ended in a terminal (discount 0)."""
     kwargs = {"random": seed, "reward": reward}
     if reward == "potential":
-        kwargs.update(discount=_DISCOUNT, step_cost=step_cost)
+        kwargs.update(discount=discount, step_cost=step_cost)
     limit = 200.0 if domain == "intercept" else 40.0  # intercept: 1 s actions, 200 at most
     env = tasks.load(domain, task, kwargs, {"time_limit": limit})
     spec, random = env.action_spec(), np.random.RandomState(seed)
@@ -51,13 +51,16 @@ def _episode(domain, task, reward, seed, step_cost=0.0):
     return np.array(rewards), np.array(terms), phi_start, outcome, time_step.discount == 0.0
 
 
-@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize(("seed", "discount"), [(0, _DISCOUNT), (1, _DISCOUNT), (2, 1.0)])
 @pytest.mark.parametrize("domain, task", SHAPED, ids=_IDS)
-def test_the_shaping_telescopes_over_an_episode(domain, task, seed):
-    rewards, terms, phi_start, _, terminated = _episode(domain, task, "potential", seed)
+def test_the_shaping_telescopes_over_an_episode(domain, task, seed, discount):
+    """Also at discount 1, where the terms are plain differences Phi(s') - Phi(s)."""
+    rewards, terms, phi_start, _, terminated = _episode(
+        domain, task, "potential", seed, discount=discount
+    )
     assert terminated, "random actions should end the episode before its time limit"
     assert -1.0 < phi_start < 0.0
-    discounted = np.dot(_DISCOUNT ** np.arange(len(terms)), terms)
+    discounted = np.dot(discount ** np.arange(len(terms)), terms)
     np.testing.assert_allclose(discounted, -phi_start, rtol=0, atol=1e-9)
     terminal = rewards - terms
     np.testing.assert_allclose(terminal[:-1], 0.0, atol=1e-12)

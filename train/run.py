@@ -99,16 +99,20 @@ def check(recipe: Any) -> Any:
 
 
 def _check_shaping_discount(recipe: Any) -> None:
-    """A potential-shaped reward leaves the optimum unchanged only at the learner's discount."""
+    """A potential-shaped reward leaves the optimum unchanged only at the learner's discount;
+    1.0 (plain differences Phi(s') - Phi(s), as Gymnasium's LunarLander pays them) is the one
+    other value taken: it pays no bonus for lingering where Phi < 0, at the price of favouring
+    progress made sooner."""
     kwargs = recipe.env.task_kwargs
     if kwargs.get("reward") != "potential":
         return
     domain, name = tasks.split_name(recipe.env.task)
     discount = kwargs.get("discount", tasks.variant(domain, name).config.discount)
-    if discount != recipe.loss.gamma:
+    if discount not in (recipe.loss.gamma, 1.0):
         raise RecipeError(
-            f"env.task_kwargs.discount ({discount}) must equal loss.gamma ({recipe.loss.gamma}): "
-            "reward=potential's shaping keeps the best policy only at the learner's discount"
+            f"env.task_kwargs.discount ({discount}) must equal loss.gamma ({recipe.loss.gamma}) "
+            "or be 1.0: reward=potential's shaping keeps the best policy only at the learner's "
+            "discount"
         )
 
 
