@@ -104,7 +104,11 @@ except ImportError:
     raise SystemExit("sb3_compare needs Stable-Baselines3: pip install 'mjland[sb3]'") from None
 
 # --tasks name -> (recipe, SB3 algorithm)
-TASKS = {"vertical": ("ship_landing_vertical_ddpg", DDPG), "rocket": ("rocket_discrete_dqn", DQN)}
+TASKS = {
+    "vertical": ("ship_landing_vertical_ddpg", DDPG),
+    "gimbal": ("rocket_gimbal_td3", DDPG),
+    "rocket": ("rocket_discrete_dqn", DQN),
+}
 _ACTIVATIONS = {"relu": torch.nn.ReLU, "tanh": torch.nn.Tanh, "elu": torch.nn.ELU}
 _POLL_S = 0.05  # (s) how often the child's policy.safetensors is looked at
 
@@ -133,18 +137,29 @@ class SB3Policy:
 
 
 class ScaledInputs(CombinedExtractor):
-    """SB3's CombinedExtractor with a factor per observation key (the recipe's
-    network.input_scales, which mjland's networks apply to their inputs the same way)."""
+    """SB3's CombinedExtractor feeding (x - offset) * scale per observation key (the recipe's
+    network.input_scales, or with `auto` its measured statistics, which mjland's networks
+    apply to their inputs the same way)."""
 
-    def __init__(self, observation_space: Any, scales: dict[str, Any]) -> None:
+    def __init__(
+        self,
+        observation_space: Any,
+        scales: dict[str, Any],
+        offsets: dict[str, Any] | None = None,
+    ) -> None:
         super().__init__(observation_space)
         self.keys = list(observation_space.spaces)
         for key in self.keys:
             factor = torch.as_tensor(scales.get(key, 1.0), dtype=torch.float32)
+            offset = torch.as_tensor((offsets or {}).get(key, 0.0), dtype=torch.float32)
             self.register_buffer(f"scale_{key}", factor)
+            self.register_buffer(f"offset_{key}", offset)
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        scaled = {k: observations[k] * getattr(self, f"scale_{k}") for k in self.keys}
+        scaled = {
+            k: (observations[k] - getattr(self, f"offset_{k}")) * getattr(self, f"scale_{k}")
+            for k in self.keys
+        }
         return super().forward(scaled)
 
 
@@ -297,10 +312,19 @@ def make_sb3(cfg: dict[str, Any], algorithm: type, frames: int) -> BaseAlgorithm
         "activation_fn": _ACTIVATIONS[cfg["network"]["activation"]],
         "optimizer_kwargs": {"weight_decay": optim["weight_decay"]},
     }
-    if cfg["network"].get("input_scales"):
-        inputs = envs.network_inputs(cfg["env"]["task"], cfg["network"]["input_scales"])
+    scales = cfg["network"].get("input_scales")
+    if scales:
+        # auto: the statistics mjland's run measures from the same recipe and seed
+        statistics = None
+        if scales == "auto":
+            recipe_env = config.from_mapping(run.RECIPES[cfg["algorithm"]], cfg).env
+            statistics = envs.input_statistics(recipe_env, cfg["seed"])
+        inputs = envs.network_inputs(cfg["env"]["task"], scales, statistics)
         network["features_extractor_class"] = ScaledInputs
-        network["features_extractor_kwargs"] = {"scales": {k: s for k, _, s in inputs}}
+        network["features_extractor_kwargs"] = {
+            "scales": {entry[0]: entry[2] for entry in inputs},
+            "offsets": {entry[0]: entry[3] for entry in inputs if len(entry) > 3},
+        }
     exploration = cfg["exploration"]
     if algorithm is DQN:
         updates_per_step = optim["updates_per_batch"] / steps_per_batch
