@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import csv
 import math
 import shutil
@@ -14,7 +15,7 @@ import yaml
 from tensordict import TensorDict
 
 from mjland import cli, policies
-from mjland.train import checkpoints, collect, config, dqn, envs, loop, ppo, replay, run
+from mjland.train import checkpoints, collect, config, ddpg, dqn, envs, loop, ppo, replay, run
 from mjland.train.config import RecipeError, Run, TrainingError
 
 # A few hundred frames and a handful of updates: enough to go through every stage of a run.
@@ -453,6 +454,36 @@ def test_compile_switch_compiles_the_loss_and_leaves_the_checkpoint_as_it_was(tm
         assert learner.optimizer.defaults["fused"]
         states[flag] = learner.loss.state_dict().keys()
     assert list(states["true"]) == list(states["false"])
+
+
+@pytest.mark.parametrize("recipe", ["rocket_discrete_dqn", "ship_landing_vertical_ddpg"])
+def test_fused_soft_update_moves_targets_as_torchrls_does_and_after_a_load(recipe, tmp_path):
+    """One torch._foreach_lerp_ over every pair gives TorchRL's SoftUpdate bit for bit, and
+    the targets it holds are the module's own: a state loaded in place is stepped from."""
+    from torchrl.objectives import SoftUpdate
+
+    learner = dqn.Learner if "dqn" in recipe else ddpg.Learner
+    loss = learner(run.start_run(recipe, [], out=tmp_path / "run")).loss
+    twin = copy.deepcopy(loss)
+    fused, plain = loop.FusedSoftUpdate(loss, tau=0.05), SoftUpdate(twin, tau=0.05)
+
+    def nudge(module, by):
+        with torch.no_grad():
+            for parameter in module.parameters():
+                parameter.add_(by)
+
+    for step in range(4):
+        nudge(loss, 0.01 * (step + 1))
+        nudge(twin, 0.01 * (step + 1))
+        fused.step()
+        plain.step()
+        if step == 1:  # a checkpoint load in between (in place, as checkpoints.restore does)
+            state = {k: v + 0.5 for k, v in loss.state_dict().items()}
+            loss.load_state_dict(state)
+            twin.load_state_dict(state)
+    ours, theirs = loss.state_dict(), twin.state_dict()
+    assert any("target" in key for key in ours)
+    assert all(torch.equal(ours[key], theirs[key]) for key in ours)
 
 
 def test_td3_trains_twin_critics_and_delays_its_actor(tmp_path, capsys):

@@ -36,7 +36,7 @@ from torchrl.modules import (
     TanhModule,
     ValueOperator,
 )
-from torchrl.objectives import DDPGLoss, SoftUpdate, TD3Loss
+from torchrl.objectives import DDPGLoss, TD3Loss
 
 from mjland import policies
 from mjland.train import envs, loop, replay
@@ -222,7 +222,7 @@ class Learner:
         self.policy = TensorDictSequential(self.actor, self.exploration)
         self.loss = make_loss(cfg.loss, self.actor, self.critic, action_spec).to(device)
         self.loss.make_value_estimator(gamma=cfg.loss.gamma)
-        self.target = SoftUpdate(self.loss, tau=cfg.loss.tau)
+        self.target = loop.FusedSoftUpdate(self.loss, tau=cfg.loss.tau)
         self.loss_fn = loop.compiled(run, self.loss)
         self.value_loss = loop.compiled(run, self.loss.value_loss) if cfg.loss.td3 else None
         self.actor_loss = loop.compiled(run, self.loss.actor_loss) if cfg.loss.td3 else None

@@ -34,7 +34,7 @@ from tensordict.nn import TensorDictModule, TensorDictSequential
 from torchrl.data import Composite
 from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import EGreedyModule, QValueModule
-from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
+from torchrl.objectives import DQNLoss, HardUpdate
 
 from mjland import policies
 from mjland.train import checkpoints, envs, loop, replay
@@ -238,7 +238,7 @@ def make_loss(run: Run, actor: TensorDictSequential, action_spec: Any) -> tuple:
     )
     loss.make_value_estimator(gamma=cfg.gamma)
     if cfg.target_update == "soft":
-        target = SoftUpdate(loss, tau=cfg.tau)
+        target = loop.FusedSoftUpdate(loss, tau=cfg.tau)
     elif cfg.target_update == "hard":
         target = HardUpdate(loss, value_network_update_interval=cfg.hard_update_interval)
     else:  # copied every sync_episodes finished episodes (Learner.explored), not per update

@@ -32,6 +32,7 @@ from typing import Any, Protocol
 import numpy as np
 import torch
 from tensordict import TensorDictBase
+from torchrl.objectives import SoftUpdate
 
 from mjland import policies
 from mjland.evaluation import evaluate_fastest
@@ -128,6 +129,36 @@ def adam(params: Any, lr: float, weight_decay: float = 0.0) -> torch.optim.Adam:
     """Returns torch's Adam in its fused form (one kernel for all parameters: about half the
     cost of the per-tensor loop on a CPU)."""
     return torch.optim.Adam(params, lr=lr, weight_decay=weight_decay, fused=True)
+
+
+class FusedSoftUpdate(SoftUpdate):
+    """TorchRL's SoftUpdate (target <- target + tau (online - target), every parameter),
+    stepped in one torch._foreach_lerp_ over all of them: the same values bit for bit, at
+    about a seventh of the cost of a lerp_ per TensorDict leaf. The pairs are gathered on the
+    first step and held: checkpoint loads and target copies write into those same tensors."""
+
+    _pairs: tuple[list[torch.Tensor], list[torch.Tensor]] | None = None
+
+    def step(self) -> None:
+        if self._pairs is None:
+            super().step()  # TorchRL's own checks and the first update
+            self._pairs = self._gather()
+            return
+        torch._foreach_lerp_(self._pairs[1], self._pairs[0], 1.0 - self.eps)
+
+    def _gather(self) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+        sources, targets = [], []
+        for key, source in self._sources.items():
+            target = self._targets.get(f"target_{key}")
+            if isinstance(source, TensorDictBase):
+                source, target = source.flatten_keys(), target.flatten_keys()
+                leaves = [(source.get(k), target.get(k)) for k in source.keys()]
+            else:
+                leaves = [(source, target)]
+            for online, held in leaves:
+                sources.append(online.data)
+                targets.append(held.data)
+        return sources, targets
 
 
 def compiled(run: Run, function: Any) -> Any:

@@ -19,7 +19,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
 from torchrl.modules import ProbabilisticActor, TanhNormal, ValueOperator
-from torchrl.objectives import SACLoss, SoftUpdate
+from torchrl.objectives import SACLoss
 
 from mjland import policies
 from mjland.train import ddpg, envs, loop, replay
@@ -123,7 +123,7 @@ class Learner:
             delay_qvalue=True,
         ).to(device)
         self.loss.make_value_estimator(gamma=loss.gamma)
-        self.target = SoftUpdate(self.loss, tau=loss.tau)
+        self.target = loop.FusedSoftUpdate(self.loss, tau=loss.tau)
         self.loss_fn = loop.compiled(run, self.loss)
         self.actor_params = list(self.loss.actor_network_params.flatten_keys().values())
         self.critic_params = list(self.loss.qvalue_network_params.flatten_keys().values())
