@@ -152,7 +152,7 @@ class FusedSoftUpdate(SoftUpdate):
             target = self._targets.get(f"target_{key}")
             if isinstance(source, TensorDictBase):
                 source, target = source.flatten_keys(), target.flatten_keys()
-                leaves = [(source.get(k), target.get(k)) for k in source.keys()]
+                leaves = [(value, target.get(k)) for k, value in source.items()]
             else:
                 leaves = [(source, target)]
             for online, held in leaves:
