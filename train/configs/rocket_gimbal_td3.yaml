@@ -16,7 +16,7 @@ env:
   task_kwargs: {reward: potential, discount: 1.0, step_cost: 0.005, crash_grading: 0.75}
   environment_kwargs: {control_timestep: 0.1}
 collector:
-  total_frames: 500000
+  total_frames: 1000000
 loss:
   gamma: 0.99
   td3: true
