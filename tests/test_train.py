@@ -91,6 +91,8 @@ REQUIRED_RECIPES = (
     "rocket_discrete_dueling",
     "rocket_discrete_per",
     "rocket_gimbal_ddpg",
+    "rocket_gimbal_td3",
+    "rocket_discrete_potential",
     "intercept_state_dqn",
     "intercept_depth_dqn",
     "intercept_depth_dqfd",
