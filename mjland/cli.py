@@ -173,6 +173,10 @@ def _cmd_suite(args: argparse.Namespace) -> int:
         evaluation.check_arguments(args.episodes, args.seed)
         _output(args.out, "--out", ("",))
         cells = suite.plan(_names(args.tasks), _names(args.policies), _names(args.conditions))
+        previous = None
+        if args.update:  # refused before any work when there is nothing to update
+            previous = suite.load_suite(Path(args.out) / "suite.json")
+            suite.merge(previous, {"episodes": args.episodes, "seed": args.seed, "cells": []})
         print(f"{len(cells)} cells x {args.episodes} episodes", file=sys.stderr)
 
         def report(record: dict[str, Any]) -> None:
@@ -186,6 +190,8 @@ def _cmd_suite(args: argparse.Namespace) -> int:
         results = suite.run_suite(
             cells, args.episodes, args.seed, args.progress, report, workers=args.workers
         )
+        if previous is not None:
+            results = suite.merge(previous, results)
         print(suite.format_suite(results))
         written = suite.write_suite(results, args.out)
         print("wrote " + ", ".join(str(p) for p in written))
@@ -363,6 +369,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     table.add_argument(
         "--results", type=Path, metavar="NEW.json", help="compare this suite.json, not a new run"
+    )
+    table.add_argument(
+        "--update",
+        action="store_true",
+        help="rerun the selected cells into the suite already in --out, keeping the others",
     )
     table.add_argument("--progress", action="store_true", help="progress bars per cell")
     table.add_argument("--workers", type=int, default=1, help="processes evaluating cells at once")

@@ -315,6 +315,11 @@ BAD_COMMAND_LINES = [
         ["suite", "--results", "{tmp}/json.safetensors"],
         "give --compare too",
     ),
+    (
+        "suite update with no suite to update",
+        ["suite", "--tasks", "rocket/gimbal", "--out", "{tmp}/empty", "--update"],
+        "no suite results at",
+    ),
     ("unknown paper", ["reproduce", "rocketry"], "invalid choice: 'rocketry'"),
     ("two reproduction budgets", ["reproduce", "shipboard", "--train", "--quick"], "two budgets"),
 ]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
+import shutil
 
 import jsonschema
 import numpy as np
@@ -156,6 +157,36 @@ def test_compare_flags_a_planted_regression(small_suite, tmp_path, capsys):
     assert "!! " + " ".join((planted["task"], planted["policy"], planted["condition"])) in out
     status = cli.main(["suite", "--compare", str(path), "--results", str(path)])
     assert status == 0 and "no regression" in capsys.readouterr().out
+
+
+def _key(cell):
+    return (cell["task"], cell["policy"], cell["condition"])
+
+
+def test_update_reruns_the_selected_cells_and_keeps_the_rest(small_suite, tmp_path, capsys):
+    folder = tmp_path / "suite"
+    shutil.copytree(small_suite, folder)
+    before = suite.load_suite(folder / "suite.json")
+    rerun_key = ("rocket/gimbal", "scripted", "static_pad")
+    planted = next(c for c in before["cells"] if _key(c) == rerun_key)
+    planted["success_rate"] = 0.123  # stands for an older result: the rerun must replace it
+    (folder / "suite.json").write_text(json.dumps(before))
+    argv = ["suite", "--tasks", "rocket/gimbal", "--policies", "baseline", "--conditions"]
+    argv += ["static_pad", "--episodes", "2", "--out", str(folder), "--update"]
+    assert cli.main(argv) == 0
+    after = suite.load_suite(folder / "suite.json")
+    jsonschema.validate(after, suite.SUITE_SCHEMA)
+    assert [_key(c) for c in after["cells"]] == [_key(c) for c in before["cells"]]
+    for old_cell, new_cell in zip(before["cells"], after["cells"], strict=True):
+        if _key(old_cell) == rerun_key:
+            assert new_cell["success_rate"] in (0.0, 0.5, 1.0)  # two real episodes
+        else:
+            assert new_cell == old_cell
+    assert "| static_pad |" in (folder / "suite.md").read_text()
+    argv[argv.index("2")] = "3"
+    capsys.readouterr()
+    assert cli.main(argv) == 2
+    assert "cannot update a suite of episodes 2" in capsys.readouterr().err
 
 
 def test_load_suite_rejects_other_files(tmp_path):

@@ -290,6 +290,30 @@ def run_suite(
     }
 
 
+def merge(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
+    """Returns suite `old` with each cell `new` evaluated in place of its namesake (same task,
+    policy and condition) and new cells after the rest: rerunning only what changed (a new
+    shipped policy) keeps one suite. Both must share episodes and seed; `new` gives created,
+    machine and versions, and wall_s is the two runs' together."""
+    for field in ("episodes", "seed"):
+        if old[field] != new[field]:
+            raise protocol.EvaluationError(
+                f"cannot update a suite of {field} {old[field]} with cells of {field} "
+                f"{new[field]}: give --{field} {old[field]}"
+            )
+
+    def key(cell: Mapping[str, Any]) -> tuple[str, str, str]:
+        return (cell["task"], cell["policy"], cell["condition"])
+
+    fresh = {key(cell): cell for cell in new["cells"]}
+    cells = [fresh.pop(key(cell), cell) for cell in old["cells"]]
+    cells += [cell for cell in new["cells"] if key(cell) in fresh]
+    merged = {**old, **{k: new[k] for k in ("created", "machine", "versions") if k in new}}
+    merged["cells"] = cells
+    merged["wall_s"] = float(old.get("wall_s", 0.0)) + float(new.get("wall_s", 0.0))
+    return merged
+
+
 def load_suite(path: str | os.PathLike) -> dict[str, Any]:
     """Reads a suite.json; raises EvaluationError unless it is one this version reads."""
     try:
