@@ -215,7 +215,7 @@ BAD_COMMAND_LINES = [
     ("frame rate infinite", ["render", "rocket/gimbal", "--fps", "inf"], "--fps must be"),
     ("image size out of range", ["render", "rocket/gimbal", "--width", "0"], "--width must be"),
     ("unknown camera", ["render", "rocket/gimbal", "--camera", "nose"], "unknown camera 'nose'"),
-    ("unknown recipe", ["train", "rocket_gimbal_ppo"], "unknown recipe"),
+    ("unknown recipe", ["train", "rocket_gimbal_a2c"], "unknown recipe"),
     ("recipe file missing", ["train", "no/such.yaml"], "recipe file not found"),
     ("unknown recipe key", ["train", "rocket_gimbal_ddpg", "optim.momentum=0.9"], "unknown"),
     ("override not KEY=VALUE", ["train", "rocket_gimbal_ddpg", "optim.lr"], "KEY=VALUE"),
