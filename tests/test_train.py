@@ -927,7 +927,7 @@ def test_init_from_a_run_takes_its_networks_and_targets_with_a_fresh_optimiser(t
 
 
 def test_init_from_a_policy_file_copies_it_into_the_targets(tmp_path):
-    started, learner = _learner("rocket_discrete_dqn", tmp_path, "init_from=pretrained")
+    started, learner = _learner("rocket_discrete_potential", tmp_path, "init_from=pretrained")
     shipped, _ = policies.load_checkpoint(policies.pretrained_path("rocket/discrete"))
     taken = checkpoints.initialise_networks(learner.modules, learner.network, started.initial)
     assert taken.startswith("the greedy network")
