@@ -176,7 +176,7 @@ def _cmd_suite(args: argparse.Namespace) -> int:
         previous = None
         if args.update:  # refused before any work when there is nothing to update
             previous = suite.load_suite(Path(args.out) / "suite.json")
-            suite.merge(previous, {"episodes": args.episodes, "seed": args.seed, "cells": []})
+            suite.check_update(previous, args.episodes, args.seed)
         print(f"{len(cells)} cells x {args.episodes} episodes", file=sys.stderr)
 
         def report(record: dict[str, Any]) -> None:

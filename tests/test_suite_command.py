@@ -159,16 +159,12 @@ def test_compare_flags_a_planted_regression(small_suite, tmp_path, capsys):
     assert status == 0 and "no regression" in capsys.readouterr().out
 
 
-def _key(cell):
-    return (cell["task"], cell["policy"], cell["condition"])
-
-
 def test_update_reruns_the_selected_cells_and_keeps_the_rest(small_suite, tmp_path, capsys):
     folder = tmp_path / "suite"
     shutil.copytree(small_suite, folder)
     before = suite.load_suite(folder / "suite.json")
     rerun_key = ("rocket/gimbal", "scripted", "static_pad")
-    planted = next(c for c in before["cells"] if _key(c) == rerun_key)
+    planted = next(c for c in before["cells"] if suite.cell_key(c) == rerun_key)
     planted["success_rate"] = 0.123  # stands for an older result: the rerun must replace it
     (folder / "suite.json").write_text(json.dumps(before))
     argv = ["suite", "--tasks", "rocket/gimbal", "--policies", "baseline", "--conditions"]
@@ -176,9 +172,11 @@ def test_update_reruns_the_selected_cells_and_keeps_the_rest(small_suite, tmp_pa
     assert cli.main(argv) == 0
     after = suite.load_suite(folder / "suite.json")
     jsonschema.validate(after, suite.SUITE_SCHEMA)
-    assert [_key(c) for c in after["cells"]] == [_key(c) for c in before["cells"]]
+    assert [suite.cell_key(c) for c in after["cells"]] == [
+        suite.cell_key(c) for c in before["cells"]
+    ]
     for old_cell, new_cell in zip(before["cells"], after["cells"], strict=True):
-        if _key(old_cell) == rerun_key:
+        if suite.cell_key(old_cell) == rerun_key:
             assert new_cell["success_rate"] in (0.0, 0.5, 1.0)  # two real episodes
         else:
             assert new_cell == old_cell

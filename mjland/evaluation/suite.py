@@ -290,24 +290,30 @@ def run_suite(
     }
 
 
+def cell_key(record: Mapping[str, Any]) -> tuple[str, str, str]:
+    """Returns what names a cell record (or a comparison entry): (task, policy, condition)."""
+    return (record["task"], record["policy"], record["condition"])
+
+
+def check_update(old: Mapping[str, Any], episodes: int, seed: int) -> None:
+    """Raises EvaluationError unless cells of `episodes` and `seed` can update suite `old`."""
+    for field, value in (("episodes", episodes), ("seed", seed)):
+        if old[field] != value:
+            raise protocol.EvaluationError(
+                f"cannot update a suite of {field} {old[field]} with cells of {field} "
+                f"{value}: give --{field} {old[field]}"
+            )
+
+
 def merge(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
     """Returns suite `old` with each cell `new` evaluated in place of its namesake (same task,
     policy and condition) and new cells after the rest: rerunning only what changed (a new
-    shipped policy) keeps one suite. Both must share episodes and seed; `new` gives created,
-    machine and versions, and wall_s is the two runs' together."""
-    for field in ("episodes", "seed"):
-        if old[field] != new[field]:
-            raise protocol.EvaluationError(
-                f"cannot update a suite of {field} {old[field]} with cells of {field} "
-                f"{new[field]}: give --{field} {old[field]}"
-            )
-
-    def key(cell: Mapping[str, Any]) -> tuple[str, str, str]:
-        return (cell["task"], cell["policy"], cell["condition"])
-
-    fresh = {key(cell): cell for cell in new["cells"]}
-    cells = [fresh.pop(key(cell), cell) for cell in old["cells"]]
-    cells += [cell for cell in new["cells"] if key(cell) in fresh]
+    shipped policy) keeps one suite. Both must share episodes and seed (check_update); `new`
+    gives created, machine and versions, and wall_s is the two runs' together."""
+    check_update(old, new["episodes"], new["seed"])
+    fresh = {cell_key(cell): cell for cell in new["cells"]}
+    cells = [fresh.pop(cell_key(cell), cell) for cell in old["cells"]]
+    cells += [cell for cell in new["cells"] if cell_key(cell) in fresh]
     merged = {**old, **{k: new[k] for k in ("created", "machine", "versions") if k in new}}
     merged["cells"] = cells
     merged["wall_s"] = float(old.get("wall_s", 0.0)) + float(new.get("wall_s", 0.0))
@@ -453,7 +459,7 @@ def compare(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
     """
 
     def keyed(suite: Mapping[str, Any]) -> dict[tuple[str, str, str], Mapping[str, Any]]:
-        return {(c["task"], c["policy"], c["condition"]): c for c in suite["cells"]}
+        return {cell_key(c): c for c in suite["cells"]}
 
     before, after = keyed(old), keyed(new)
     changed, flagged = [], []
@@ -484,10 +490,10 @@ def compare(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
 
 def format_comparison(result: Mapping[str, Any]) -> str:
     """Returns a comparison (compare) as readable lines, flagged cells marked with !!."""
-    flagged = {(e["task"], e["policy"], e["condition"]) for e in result["flagged"]}
+    flagged = {cell_key(e) for e in result["flagged"]}
     lines = []
     for entry in result["changed"]:
-        key = (entry["task"], entry["policy"], entry["condition"])
+        key = cell_key(entry)
         mark = "!!" if key in flagged else "  "
         note = "  (task fingerprint changed)" if entry["fingerprint_changed"] else ""
         lines.append(
