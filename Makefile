@@ -44,6 +44,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/render_speed.py
 	$(BIN)/python benchmarks/train_speed.py
 	$(BIN)/python benchmarks/update_speed.py
+	$(BIN)/python benchmarks/export_latency.py
 	$(BIN)/python benchmarks/soak.py
 
 clean:

@@ -1,4 +1,4 @@
-"""The `mjland` command: list tasks, evaluate policies, render videos, train.
+"""The `mjland` command: list tasks, evaluate policies, render videos, train, export.
 
 Every argument is checked before any work starts. Bad input (unknown task, policy or kwarg, a
 value out of range, a missing or corrupt file, an output path of the wrong kind) prints one
@@ -292,6 +292,27 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    _output(args.out, "--out", (policies.export.FORMATS[args.format],))
+    if args.task is not None:
+        tasks.split_name(args.task)
+    info = policies.export.export(args.policy, args.out, args.format, args.task)
+    hold = info["control_timestep"]
+    print(
+        f"wrote {args.out} ({args.format}, {info['task']}: observation {info['observation_size']} "
+        f"float32 -> action {_action_text(info['action'])}"
+        + (f", acts every {hold:g} s" if hold else "")
+        + f"), sha256 {info['sha256']}"
+    )
+    return 0
+
+
+def _action_text(action: dict[str, Any]) -> str:
+    if action["kind"] == "discrete":
+        return f"one of {action['values']} (int64)"
+    return f"{action['size']} float32"
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
     recipe, overrides = args.recipe, list(args.overrides)
     if recipe is not None and "=" in recipe:  # `mjland train --resume RUN key=value`
@@ -335,7 +356,8 @@ def build_parser() -> argparse.ArgumentParser:
         sub.add_argument(
             "--policy",
             default="pid",
-            help="pid | scripted | random | pretrained | PATH.safetensors | module:callable",
+            help="pid | scripted | random | pretrained | PATH.safetensors | PATH.onnx | "
+            "PATH.pt | module:callable",
         )
         sub.add_argument("--seed", type=int, default=0, help="episode i uses random = seed + i")
         sub.add_argument(
@@ -429,6 +451,22 @@ def build_parser() -> argparse.ArgumentParser:
         help="start the networks from a run, a checkpoint or policy file, or 'pretrained' "
         "(fresh optimiser, exploration and buffer)",
     )
+    exporter = commands.add_parser(
+        "export",
+        help="write a network policy as ONNX or TorchScript",
+        description="Writes a policy network as one ONNX or TorchScript file: a flat float32 "
+        "observation in, the action in the task's units out (normalisation, action scaling "
+        "and the argmax inside), with the observation's order and units in its metadata. "
+        "`mjland eval TASK --policy FILE` evaluates the file.",
+    )
+    exporter.add_argument(
+        "policy",
+        help="a checkpoint (*.safetensors), a run folder, or pretrained / pretrained:robust "
+        "with --task",
+    )
+    exporter.add_argument("--format", required=True, choices=sorted(policies.export.FORMATS))
+    exporter.add_argument("--out", type=Path, required=True, help="FILE.onnx or FILE.pt")
+    exporter.add_argument("--task", help="DOMAIN/TASK (needed for pretrained)")
     return parser
 
 
@@ -439,6 +477,7 @@ _COMMANDS = {
     "reproduce": _cmd_reproduce,
     "render": _cmd_render,
     "train": _cmd_train,
+    "export": _cmd_export,
 }
 
 

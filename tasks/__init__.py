@@ -98,6 +98,27 @@ def kwarg_table(domain: str) -> str:
     return "\n".join(lines)
 
 
+def observation_units(domain: str) -> dict[str, str]:
+    """Returns the unit of each observation key a domain documents: the `unit` column of the
+    Markdown tables with `key` and `unit` columns in its package docstring (the first entry of
+    a key wins). Exported policies record them; tests/test_docs.py checks that every task's
+    observation keys are documented there."""
+    if domain not in DOMAINS:
+        raise TaskError(f"unknown domain {domain!r}; known: {', '.join(DOMAINS)}")
+    units: dict[str, str] = {}
+    header: list[str] | None = None
+    for line in (importlib.import_module(f"{__name__}.{domain}").__doc__ or "").splitlines():
+        cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
+        if not line.lstrip().startswith("|"):
+            header = None
+        elif header is None:
+            header = cells if {"key", "unit"} <= set(cells) else []
+        elif header and not set(line.strip()) <= set("|-: "):
+            row = dict(zip(header, cells, strict=False))
+            units.setdefault(row["key"].strip("`"), row["unit"])
+    return units
+
+
 def conditions(domain: str, task: str) -> dict[str, dict[str, Any]]:
     """Returns the named conditions a task is evaluated under by the suite: task kwargs by
     name, "default" (the task as declared) first, as its domain declares them."""
@@ -149,6 +170,7 @@ __all__ = [
     "kwarg_table",
     "kwarg_values",
     "load",
+    "observation_units",
     "split_name",
     "task_kwargs",
     "variant",

@@ -47,6 +47,8 @@ def files(tmp_path_factory):
     rng = np.random.default_rng(0)
     (folder / "random.safetensors").write_bytes(rng.bytes(4096))
     (folder / "json.safetensors").write_text(json.dumps({"weights": [1, 2, 3]}))
+    (folder / "random.onnx").write_bytes(rng.bytes(4096))
+    (folder / "random.pt").write_bytes(rng.bytes(4096))
     flipped = bytearray((PRETRAINED / "rocket_gimbal.safetensors").read_bytes())
     flipped[-100] ^= 0x01  # one bit of the last layer's weights
     (folder / "flipped.safetensors").write_bytes(bytes(flipped))
@@ -165,6 +167,41 @@ BAD_COMMAND_LINES = [
         "policy of another action kind",
         ["eval", "rocket/gimbal", "--policy", "{tmp}/other_action.safetensors"],
         "gives discrete actions",
+    ),
+    (
+        "exported policy file of random bytes",
+        ["eval", "rocket/gimbal", "--policy", "{tmp}/random.onnx"],
+        "corrupt exported policy",
+    ),
+    (
+        "TorchScript file of random bytes",
+        ["eval", "rocket/gimbal", "--policy", "{tmp}/random.pt"],
+        "corrupt exported policy",
+    ),
+    ("exported policy missing", ["eval", "rocket/gimbal", "--policy", "no/such.onnx"], "not found"),
+    (
+        "export of a shipped policy without its task",
+        ["export", "pretrained", "--format", "onnx", "--out", "{tmp}/a.onnx"],
+        "pretrained needs --task",
+    ),
+    (
+        "export path of another kind",
+        [
+            "export",
+            "pretrained",
+            "--task",
+            "rocket/gimbal",
+            "--format",
+            "onnx",
+            "--out",
+            "{tmp}/a.pt",
+        ],
+        "expected .onnx",
+    ),
+    (
+        "export of an unknown format",
+        ["export", "pretrained", "--task", "rocket/gimbal", "--format", "tflite", "--out", "a"],
+        "invalid choice",
     ),
     ("no pretrained policy", ["eval", "rocket/gimbal_3d", "--policy", "pretrained"], "pretrained"),
     (

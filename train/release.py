@@ -3,6 +3,7 @@
     python -m mjland.train.release TASK RUN_DIR [RUN_DIR ...] [--episodes 100] [--seed 7]
         [--variant robust]
     python -m mjland.train.release --check [TASK ...] [--update]
+    python -m mjland.train.release --exports [TASK ...]
 
 Release: every run (one per training seed of the same recipe) is evaluated on the card's
 episodes (`random = seed + i`, the task's default kwargs and control step, as `mjland eval
@@ -28,6 +29,12 @@ and of the baseline (success rate with its 95 % Wilson interval, outcomes, the d
 metrics), every seed's success rate with their mean and spread, the task's target (its
 Variant declaration) and whether it was met, and each episode's success.
 
+The card also records `exports`: the SHA-256 of the ONNX and TorchScript files `mjland export
+pretrained --task TASK` writes (each made in a fresh process, as a user's command makes it:
+torch.jit renames a class traced a second time in one process), so the file a user deploys can
+be checked against the one that was judged (tests/test_export.py evaluates both). `--exports`
+records them in existing cards without re-evaluating.
+
 Check: re-evaluates each shipped policy and its baseline with the card's command and compares
 every number with the card's; `--update` then writes today's fingerprint into the card (the
 one field a change of code, not of behaviour, may move).
@@ -38,7 +45,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import subprocess
 import sys
+import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -381,6 +390,7 @@ def release(
     tensors, metadata = policies.load_checkpoint(chosen["path"])
     metadata["card"] = {k: card[k] for k in ("recipe", "frames", "shipped_seed", "fingerprint")}
     policies.save_checkpoint(PRETRAINED / f"{stem}.safetensors", tensors, metadata)
+    card["exports"] = export_checksums(task, variant)
     write_text(PRETRAINED / f"{stem}.json", json.dumps(card, indent=2) + "\n")
     histories = {}
     for run in [*runs, *others]:
@@ -390,6 +400,28 @@ def release(
     title = f"{task}: {card['recipe']}"
     plot_curves(histories, _CARD_PANELS, RESULTS / stem / "learning_curve.png", title)
     return card
+
+
+def export_checksums(task: str, variant: str | None = None) -> dict[str, dict[str, str]]:
+    """Returns {format: {"file", "sha256"}} of the shipped policy's exports, each written by
+    `mjland export` in its own process (the bytes a user's command writes)."""
+    stem, spec = card_stem(task, variant), policy_spec(variant)
+    checksums = {}
+    with tempfile.TemporaryDirectory() as folder:
+        for fmt, suffix in policies.export.FORMATS.items():
+            out = Path(folder) / f"{stem}{suffix}"
+            command = [sys.executable, "-m", "mjland.cli", "export", spec, "--task", task]
+            subprocess.run([*command, "--format", fmt, "--out", str(out)], check=True)
+            checksums[fmt] = {"file": out.name, "sha256": policies.export.file_sha256(out)}
+    return checksums
+
+
+def record_exports(path: Path) -> dict[str, dict[str, str]]:
+    """Writes the exports' checksums of a shipped card's policy into the card."""
+    card = json.loads(path.read_text())
+    card["exports"] = export_checksums(card["task"], card.get("variant"))
+    write_text(path, json.dumps(card, indent=2) + "\n")
+    return card["exports"]
 
 
 def _baseline(task: str) -> Any:
@@ -476,7 +508,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--check", action="store_true", help="re-evaluate shipped cards")
     parser.add_argument("--update", action="store_true", help="--check: refresh fingerprints")
+    parser.add_argument(
+        "--exports", action="store_true", help="record the exported files' checksums in cards"
+    )
     args = parser.parse_args(argv)
+    if args.exports:
+        names = [card_stem(args.task, args.variant)] if args.task else None
+        for path in sorted(PRETRAINED.glob("*.json")):
+            if not names or path.stem in names:
+                checksums = record_exports(path)
+                print(
+                    f"{path.stem}: "
+                    + ", ".join(f"{f} {c['sha256'][:12]}" for f, c in checksums.items())
+                )
+        return 0
     if args.check:
         names = [card_stem(args.task, args.variant)] if args.task else None
         cards = [p for p in sorted(PRETRAINED.glob("*.json")) if not names or p.stem in names]

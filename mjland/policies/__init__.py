@@ -19,6 +19,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from mjland import tasks
+from mjland.policies import export
 from mjland.policies.checkpoints import (
     PolicyError,
     load_checkpoint,
@@ -151,7 +152,8 @@ def resolve(spec: str, task: str) -> Policy:
 
     spec: "pid" / "scripted" (the task's baseline), "random", "pretrained" (the shipped
     policy), "pretrained:robust" (the one shipped for randomised dynamics and degraded
-    sensing), a checkpoint path (*.safetensors), or "module:callable".
+    sensing), a checkpoint path (*.safetensors), an exported policy (*.onnx through
+    onnxruntime, *.pt TorchScript; mjland.policies.export), or "module:callable".
     """
     if spec in BASELINE_NAMES:
         return tasks.baseline(*tasks.split_name(task))
@@ -167,13 +169,16 @@ def resolve(spec: str, task: str) -> Policy:
                 f"{', '.join(shipped) or 'none yet'}"
             )
         return CheckpointPolicy(path, task)
+    if spec.endswith(tuple(export.FORMATS.values())):
+        return export.ExportedPolicy(spec, task)
     if spec.endswith(".safetensors") or os.sep in spec or Path(spec).exists():
         return CheckpointPolicy(spec, task)
     if ":" in spec:
         return _from_module(spec)
     raise PolicyError(
         f"unknown policy {spec!r}; expected pid, scripted, random, pretrained, "
-        "pretrained:robust, a checkpoint path (*.safetensors) or module:callable"
+        "pretrained:robust, a checkpoint path (*.safetensors), an exported policy (*.onnx, "
+        "*.pt) or module:callable"
     )
 
 
@@ -187,6 +192,7 @@ __all__ = [
     "PolicyCodeError",
     "PolicyError",
     "RandomPolicy",
+    "export",
     "build_mlp",
     "build_network",
     "load_checkpoint",

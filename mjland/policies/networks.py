@@ -219,23 +219,42 @@ class NetworkPolicy:
             )
         self._hold = round(ratio)
 
+    @property
+    def network(self) -> Any:
+        """The torch module the policy runs."""
+        return self._network
+
+    @property
+    def action(self) -> Mapping[str, Any]:
+        """The action section: {"kind": "discrete"} or {"kind": "continuous", "low", "high"}."""
+        return self._action
+
+    def _declared(self) -> tuple[list[tuple[str, list[int]]], int] | None:
+        """Returns the (key, shape) inputs and the action size the policy declares, or None."""
+        if not isinstance(self._network, Network):
+            return None
+        inputs = [(key, shape) for key, shape, _ in self._network.inputs]
+        return inputs, int(self._network.spec["outputs"])
+
     def _check_specs(self, env: Any) -> None:
         """Raises PolicyError unless the network reads the env's observations and acts in its
         action space (a checkpoint of another task, or of another version of it). Shapes and
-        action sizes are checked for a Network (build_network), which declares them."""
+        action sizes are checked for a policy that declares them (`_declared`)."""
         observed = env.observation_spec()
         for key in self._keys:
             if key not in observed:
                 raise PolicyError(f"{self.name} reads {key!r}, which this task does not observe")
-        if not isinstance(self._network, Network):
+        declared = self._declared()
+        if declared is None:
             return
-        for key, shape, _ in self._network.inputs:
+        inputs, outputs = declared
+        for key, shape in inputs:
             if list(observed[key].shape) != list(shape):
                 raise PolicyError(
                     f"{self.name} reads {key!r} of shape {list(shape)}, this task observes "
                     f"{list(observed[key].shape)}"
                 )
-        spec, outputs = env.action_spec(), self._network.spec["outputs"]
+        spec = env.action_spec()
         discrete = self._action["kind"] == "discrete"
         if discrete != hasattr(spec, "num_values"):
             kind = "discrete" if discrete else "continuous"
