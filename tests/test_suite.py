@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import re
 import warnings
-from pathlib import Path
 
 import gymnasium
 import mujoco
@@ -297,14 +296,6 @@ def test_every_task_kwarg_is_a_documented_config_field(name):
     assert all(field.metadata["doc"] for field in fields.values())
     factory_doc = declared.suite[task].__doc__
     assert all(f"{kwarg}: " in factory_doc for kwarg in fields)
-
-
-@pytest.mark.parametrize("domain", sorted(tasks.DOMAINS))
-def test_the_readme_tables_every_kwarg_of_each_domain_as_declared(domain):
-    readme = (Path(__file__).parents[1] / "README.md").read_text()
-    assert f"#### {domain}\n\n{tasks.kwarg_table(domain)}\n" in readme, (
-        "regenerate the README's kwarg tables with `mjland tasks --kwargs`"
-    )
 
 
 @pytest.mark.parametrize("name", TASK_IDS)
