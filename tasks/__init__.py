@@ -81,7 +81,8 @@ def kwarg_values(domain: str, task: str) -> dict[str, Values]:
 
 def kwarg_table(domain: str) -> str:
     """Returns a Markdown table of a domain's task kwargs: default, values, the tasks that
-    take each (all when blank) and its doc. The README's kwarg tables are these (tested)."""
+    take each (all when blank) and its doc: the table of its page in the documentation
+    (docs/generate.py)."""
     if domain not in DOMAINS:
         raise TaskError(f"unknown domain {domain!r}; known: {', '.join(DOMAINS)}")
     declared = DOMAINS[domain]
