@@ -89,7 +89,7 @@ def main() -> None:
             exported = {}
             for fmt, suffix in export.FORMATS.items():
                 out = Path(folder) / f"{card_path.stem}{suffix}"
-                export.export(spec, out, fmt, task)
+                export.export(policies.checkpoint_path(spec, task), out, fmt, task)
                 exported[fmt] = policies.resolve(str(out), task)
             keys = exported["onnx"].metadata["observation"]
             flat = [

@@ -296,7 +296,8 @@ def _cmd_export(args: argparse.Namespace) -> int:
     _output(args.out, "--out", (policies.export.FORMATS[args.format],))
     if args.task is not None:
         tasks.split_name(args.task)
-    info = policies.export.export(args.policy, args.out, args.format, args.task)
+    source = policies.checkpoint_path(args.policy, args.task)
+    info = policies.export.export(source, args.out, args.format, args.task)
     hold = info["control_timestep"]
     print(
         f"wrote {args.out} ({args.format}, {info['task']}: observation {info['observation_size']} "

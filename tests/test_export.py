@@ -52,7 +52,8 @@ def exported(tmp_path_factory):
         spec = release.policy_spec(card.get("variant"))
         for fmt, suffix in export.FORMATS.items():
             out = folder / f"{path.stem}{suffix}"
-            files[path.stem, fmt] = out, export.export(spec, out, fmt, card["task"])
+            source = policies.checkpoint_path(spec, card["task"])
+            files[path.stem, fmt] = out, export.export(source, out, fmt, card["task"])
     return files
 
 
@@ -138,11 +139,17 @@ def test_a_batch_of_observations_gives_a_batch_of_actions(fmt, exported):
 
 def test_bad_requests_and_files_raise_policy_errors(tmp_path, exported):
     with pytest.raises(policies.PolicyError, match="needs --task"):
-        export.export("pretrained", tmp_path / "x.onnx")
+        policies.checkpoint_path("pretrained")
     with pytest.raises(policies.PolicyError, match="unknown export format"):
         export.export(str(release.PRETRAINED / "rocket_gimbal.safetensors"), tmp_path / "x.bin")
     with pytest.raises(policies.PolicyError, match="checkpoint not found"):
-        export.export(str(tmp_path / "missing"), tmp_path / "x.onnx")
+        policies.checkpoint_path(str(tmp_path / "missing"))
+    with pytest.raises(policies.PolicyError, match="is for task 'rocket/gimbal'"):
+        export.export(
+            release.PRETRAINED / "rocket_gimbal.safetensors",
+            tmp_path / "x.onnx",
+            task="rocket/discrete",
+        )
     for suffix in export.FORMATS.values():
         garbage = tmp_path / f"garbage{suffix}"
         garbage.write_bytes(b"not a model")

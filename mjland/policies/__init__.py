@@ -147,6 +147,24 @@ def shipped_path(spec: str, task: str) -> Path | None:
     return None
 
 
+def checkpoint_path(spec: str, task: str | None = None) -> Path:
+    """Returns the checkpoint file a spec names: a file, a run folder's policy.safetensors, or
+    the shipped policy of `task` ("pretrained", "pretrained:robust"); PolicyError otherwise."""
+    if spec.partition(":")[0] == "pretrained":
+        if task is None:
+            raise PolicyError(f"{spec} needs --task: which task's shipped policy")
+        path = shipped_path(spec, task)
+        if path is None or not path.is_file():
+            raise PolicyError(f"no {spec} policy shipped for {task}")
+        return path
+    path = Path(spec)
+    if path.is_dir():
+        path = path / "policy.safetensors"
+    if not path.is_file():
+        raise PolicyError(f"checkpoint not found: {path}")
+    return path
+
+
 def resolve(spec: str, task: str) -> Policy:
     """Returns the policy named by `spec` for `task` ("domain/task").
 
@@ -195,6 +213,7 @@ __all__ = [
     "export",
     "build_mlp",
     "build_network",
+    "checkpoint_path",
     "load_checkpoint",
     "pack_state",
     "read_metadata",

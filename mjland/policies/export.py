@@ -106,13 +106,17 @@ def metadata(policy: CheckpointPolicy, task: str, source: str | os.PathLike) -> 
 
 
 def export(
-    spec: str, out: str | os.PathLike, fmt: str | None = None, task: str | None = None
+    source: str | os.PathLike,
+    out: str | os.PathLike,
+    fmt: str | None = None,
+    task: str | None = None,
 ) -> dict[str, Any]:
-    """Writes the policy `spec` names (a checkpoint path, a run folder, or `pretrained` /
-    `pretrained:robust` with `task`) to `out` as ONNX or TorchScript, atomically.
+    """Writes the policy of a checkpoint file (mjland.policies.checkpoint_path finds it for
+    a run folder or a shipped policy) to `out` as ONNX or TorchScript, atomically.
 
-    fmt: "onnx" or "torchscript" (None: from out's suffix, .onnx or .pt). Returns the
-    metadata written, with the file's SHA-256 under "sha256".
+    fmt: "onnx" or "torchscript" (None: from out's suffix, .onnx or .pt). task: checked
+    against the checkpoint's (None: the checkpoint's). Returns the metadata written, with the
+    file's SHA-256 under "sha256".
     """
     out = Path(out)
     fmt = fmt or next((name for name, suffix in FORMATS.items() if out.suffix == suffix), None)
@@ -120,7 +124,6 @@ def export(
         raise PolicyError(
             f"unknown export format {fmt!r} for {out}; expected onnx (.onnx) or torchscript (.pt)"
         )
-    source = checkpoint_path(spec, task)
     policy = CheckpointPolicy(source, task)
     task = task or policy.metadata.get("task")
     if task is None:
@@ -137,26 +140,6 @@ def export(
     with atomic_path(out) as temporary:
         Path(temporary).write_bytes(payload)
     return {**info, "format": fmt, "sha256": hashlib.sha256(payload).hexdigest()}
-
-
-def checkpoint_path(spec: str, task: str | None) -> Path:
-    """Returns the checkpoint a spec names: a file, a run folder's policy.safetensors, or the
-    shipped policy of `task` ("pretrained", "pretrained:robust")."""
-    from mjland import policies  # the package's resolver; imported here, it imports this module
-
-    if spec.startswith("pretrained"):
-        if task is None:
-            raise PolicyError(f"{spec} needs --task: which task's shipped policy")
-        path = policies.shipped_path(spec, task)
-        if path is None or not path.is_file():
-            raise PolicyError(f"no {spec} policy shipped for {task}")
-        return path
-    path = Path(spec)
-    if path.is_dir():
-        path = path / "policy.safetensors"
-    if not path.is_file():
-        raise PolicyError(f"checkpoint not found: {path}")
-    return path
 
 
 def _onnx_bytes(graph: PolicyGraph, example: torch.Tensor, info: Mapping[str, Any]) -> bytes:
@@ -311,7 +294,6 @@ __all__ = [
     "FORMATS",
     "ExportedPolicy",
     "PolicyGraph",
-    "checkpoint_path",
     "export",
     "file_sha256",
     "metadata",
