@@ -108,7 +108,20 @@ def domain_page(domain: str) -> str:
             f"| `{domain}/{name}` | `{gym_id(domain, name)}` | {_cell(variant.summary)} | "
             f"`{variant.baseline.name}` | {', '.join(f'`{k}`' for k in variant.exclude) or '-'} |"
         )
+    lines += ["", "## Baselines", ""]
+    baselines = {variant.baseline: [] for variant in declared.variants.values()}
+    for name, variant in declared.variants.items():
+        baselines[variant.baseline].append(f"`{domain}/{name}`")
+    for baseline, names in baselines.items():
+        summary = " ".join((baseline.__doc__ or "").strip().split("\n\n")[0].split())
+        lines.append(
+            f"- `{baseline.name}` ({', '.join(names)}): `{baseline.__module__}."
+            f"{baseline.__name__}`. {summary}"
+        )
     lines += [
+        "",
+        "Where the models' numbers come from: [Models and sources](../domains.md) and each "
+        "model folder's README (`models/*/README.md`).",
         "",
         f"Control step {declared.control_timestep:g} s, time limit {declared.time_limit:g} s "
         "(an `environment_kwargs` of `control_timestep` or `time_limit` changes them).",
