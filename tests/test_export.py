@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 import pytest
+import torch
 
 from mjland import evaluation, policies
 from mjland.policies import export
@@ -165,3 +166,65 @@ def test_the_cli_reports_bad_export_requests_in_one_line(tmp_path, capsys):
     status = cli.main(["export", "pretrained", "--format", "onnx", "--out", str(tmp_path / "a")])
     assert status == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def _checkpoint(path, task, spec, action):
+    """A checkpoint of a fresh network of `spec` for `task` (seeded weights)."""
+    torch.manual_seed(0)
+    network = policies.build_network(spec)
+    metadata = {
+        "task": task,
+        "policy": {
+            "observation_keys": [entry[0] for entry in spec["inputs"]],
+            "network": spec,
+            "action": action,
+        },
+    }
+    tensors = {f"policy.{k}": v for k, v in network.state_dict().items()}
+    return policies.save_checkpoint(path, tensors, metadata)
+
+
+_GAUSSIAN = {  # SAC's and PPO's head, with per-element offsets and scales
+    "inputs": [
+        ["rocket", [6], [1, 2, 3, 4, 5, 6], [0.5] * 6],
+        ["pad", [2], 0.1],
+        ["gimbal_angle", [1], 2.0],
+    ],
+    "hidden": [32, 32],
+    "activation": "elu",
+    "head": "gaussian",
+    "outputs": 2,
+}
+_COLOUR = {  # a CNN on a colour image beside a depth image and a vector (the vision task)
+    "inputs": [["rgb", [64, 64, 3], 1 / 255], ["depth", [64, 64], 0.025], ["attitude", [3], 1.0]],
+    "cnn": {"channels": [8, 8], "kernels": [8, 4], "strides": [4, 2]},
+    "hidden": [32],
+    "outputs": 4,
+}
+
+
+@pytest.mark.parametrize("fmt", sorted(export.FORMATS))
+@pytest.mark.parametrize(
+    ("task", "spec", "low"),
+    [("rocket/gimbal", _GAUSSIAN, [-1.0, -0.5]), ("ship_landing/vision", _COLOUR, [-1.0] * 4)],
+    ids=["gaussian-head", "colour-cnn"],
+)
+def test_other_networks_export_with_the_checkpoints_actions(tmp_path, fmt, task, spec, low):
+    action = {"kind": "continuous", "low": low, "high": [1.0] * len(low)}
+    source = _checkpoint(tmp_path / "policy.safetensors", task, spec, action)
+    out = tmp_path / f"policy{export.FORMATS[fmt]}"
+    export.export(source, out, fmt)
+    exported, checkpoint = policies.resolve(str(out), task), policies.resolve(str(source), task)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        observation = {
+            key: (
+                rng.integers(0, 256, shape, dtype=np.uint8)
+                if key == "rgb"
+                else rng.normal(size=shape) * 3
+            )
+            for key, shape, *_ in spec["inputs"]
+        }
+        ours, theirs = exported.act(observation), checkpoint.act(observation)
+        assert np.max(np.abs(ours - theirs)) < _ACTION_TOLERANCE
+        assert np.all(ours >= low) and np.all(ours <= 1.0)

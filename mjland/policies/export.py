@@ -82,7 +82,13 @@ def metadata(policy: CheckpointPolicy, task: str, source: str | os.PathLike) -> 
     for key, shape, _ in policy.network.inputs:
         size = int(np.prod(shape))
         layout.append(
-            {"key": key, "shape": list(shape), "start": start, "size": size, "unit": units[key]}
+            {
+                "key": key,
+                "shape": list(shape),
+                "start": start,
+                "size": size,
+                "unit": units.get(key, ""),
+            }
         )
         start += size
     action = dict(policy.action)
