@@ -5,7 +5,9 @@ from __future__ import annotations
 import copy
 import csv
 import math
+import os
 import shutil
+import signal
 import time
 
 import numpy as np
@@ -1026,3 +1028,27 @@ def test_a_run_on_the_per_episode_schedules_checkpoints_and_resumes_them(tmp_pat
     epsilon = _scalars(tmp_path, "train/epsilon")[-1][1]
     assert epsilon == pytest.approx(0.995 ** int(tensors["episodes.episodes"]), rel=1e-5)
     assert cli.main(["train", "--resume", str(tmp_path), "collector.total_frames=256"]) == 0
+
+
+def test_a_stop_signal_during_updates_waits_for_them_and_checkpoints(tmp_path, monkeypatch):
+    """SIGTERM in the middle of an update (where TorchRL's TD3 loss has the target parameters
+    swapped into the actor) is held until the batch's updates end, then checkpoints and stops:
+    raised in there, it left tensordict failing with an error of its own, and no checkpoint."""
+    finished = []
+    update = ddpg.Learner.update
+
+    def signalled(self, sample, buffer):
+        if not finished:
+            os.kill(os.getpid(), signal.SIGTERM)  # arrives now, inside the update
+        result = update(self, sample, buffer)
+        finished.append(True)
+        return result
+
+    monkeypatch.setattr(ddpg.Learner, "update", signalled)
+    run_dir = tmp_path / "run"
+    with pytest.raises(loop.Stopped, match="stopped by SIGTERM"):
+        run.train("rocket_gimbal_td3", _tiny("rocket_gimbal_td3"), out=run_dir)
+    _, recipe = run.load_recipe("rocket_gimbal_td3", _tiny("rocket_gimbal_td3"))
+    assert len(finished) == recipe.optim.updates_per_batch  # the whole batch's updates
+    _, metadata = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
+    assert metadata["frames"] > 0

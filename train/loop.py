@@ -13,8 +13,9 @@ batch replaces, and its sampler draws without replacement.
 
 Ctrl-C (SIGINT) and SIGTERM (what `timeout`, `kill` and cluster schedulers send) checkpoint
 first, then raise Stopped, so `--resume` continues from where it stopped; a signal that comes
-while a batch is being stored waits for the batch to be whole. The envs of a resumed run start
-fresh episodes seeded `seed + frames`, so it never replays an earlier episode.
+while a batch is being stored, or while its updates run, waits for them to be whole. The envs
+of a resumed run start fresh episodes seeded `seed + frames`, so it never replays an earlier
+episode.
 """
 
 from __future__ import annotations
@@ -81,7 +82,8 @@ class Stopped(KeyboardInterrupt):
 
 class _StopSignals:
     """Turns SIGINT and SIGTERM into Stopped while installed, holding a signal back while
-    `held()` (a batch being stored) and raising it at the end of the block.
+    `held()` (a batch being stored, the updates of a batch) and raising it at the end of the
+    block.
 
     Handlers can only be installed from the main thread; elsewhere the block runs as is.
     """
@@ -341,11 +343,15 @@ def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[s
                 replay.anneal_beta(buffer, cfg.replay_buffer, frames / total_frames)
                 logger.log(logger.episodes(batch), frames)
                 if frames >= warmup and len(buffer) >= cfg.replay_buffer.batch_size:
-                    for _ in range(updates or cfg.optim.updates_per_batch):
-                        parts = learner.update(buffer.sample(), buffer)
-                        logger.updates += 1
+                    # Held too: TorchRL's losses swap target parameters into the networks
+                    # for part of an update, and a stop raised in there leaves them swapped
+                    # (tensordict then fails with an error of its own instead of Stopped).
+                    with stops.held():
+                        for _ in range(updates or cfg.optim.updates_per_batch):
+                            parts = learner.update(buffer.sample(), buffer)
+                            logger.updates += 1
+                        sync()
                     check_finite(parts, frames, run)
-                    sync()
                 logger.log({**parts, **exploration}, frames)
                 if due(frames, previous, cfg.eval.interval):
                     report, evaluated_at = trainer.evaluate(frames), frames
