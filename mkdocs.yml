@@ -11,6 +11,7 @@ exclude_docs: |
   generate.py
 theme:
   name: material
+  font: false  # the system's fonts: the site loads nothing from outside
   features:
     - navigation.sections
     - navigation.indexes

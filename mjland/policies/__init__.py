@@ -137,7 +137,7 @@ def pretrained_path(task: str, variant: str | None = None) -> Path:
 
 
 def shipped_path(spec: str, task: str) -> Path | None:
-    """Returns where the shipped policy a spec names ("pretrained", "pretrained:<variant>")
+    """Returns where the shipped policy a spec names ("pretrained", `pretrained:<variant>`)
     lives for `task` (it may not exist yet), or None when the spec names no shipped policy."""
     if spec == "pretrained":
         return pretrained_path(task)
