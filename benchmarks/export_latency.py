@@ -109,8 +109,8 @@ def main() -> None:
                 "torch policy": checkpoint.act,
                 "torchscript policy": exported["torchscript"].act,
                 "onnx policy": exported["onnx"].act,
-                "torchscript graph": exported["torchscript"]._run,
-                "onnx graph": exported["onnx"]._run,
+                "torchscript graph": exported["torchscript"].graph,
+                "onnx graph": exported["onnx"].graph,
             }
             inputs = {name: (flat if name.endswith("graph") else seen) for name in calls}
             with torch.no_grad():

@@ -131,7 +131,7 @@ def test_the_metadata_gives_the_observation_layout_units_and_action(fmt, exporte
 @pytest.mark.parametrize("fmt", sorted(export.FORMATS))
 def test_a_batch_of_observations_gives_a_batch_of_actions(fmt, exported):
     file, info = exported["rocket_discrete", fmt]
-    run = policies.resolve(str(file), "rocket/discrete")._run
+    run = policies.resolve(str(file), "rocket/discrete").graph
     batch = np.random.default_rng(0).normal(size=(5, info["observation_size"])).astype(np.float32)
     actions = run(batch)
     assert actions.shape == (5,) and actions.dtype == np.int64

@@ -230,7 +230,7 @@ class ExportedPolicy(NetworkPolicy):
         self.metadata = info
         if task is not None and info.get("task") not in (None, task):
             raise PolicyError(f"{path} is for task {info['task']!r}, not {task!r}")
-        self._run = run
+        self._graph = run
         layout = info["observation"]
         super().__init__(
             None,
@@ -245,11 +245,15 @@ class ExportedPolicy(NetworkPolicy):
         outputs = action["values"] if action["kind"] == "discrete" else action["size"]
         return [(entry["key"], entry["shape"]) for entry in self.metadata["observation"]], outputs
 
+    def graph(self, observations: np.ndarray) -> np.ndarray:
+        """Runs the exported graph alone on flat float32 observations (batch, D)."""
+        return self._graph(observations)
+
     def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
         flat = np.concatenate(
             [np.asarray(observation[key], dtype=np.float32).reshape(-1) for key in self._keys]
         )
-        action = self._run(flat[None, :])[0]
+        action = self._graph(flat[None, :])[0]
         if self._action["kind"] == "discrete":
             return np.array(int(action))
         return action.astype(np.float64)
