@@ -83,3 +83,22 @@ def test_the_site_builds_with_warnings_as_errors(tmp_path):
     assert (tmp_path / "site" / "tasks" / "rocket" / "index.html").is_file()
     api = (tmp_path / "site" / "reference" / "mjland.policies.export" / "index.html").read_text()
     assert "ExportedPolicy" in api
+
+
+def _section(text, heading):
+    return text.split(f"\n{heading}\n", 1)[1].split("\n## ", 1)[0]
+
+
+def test_the_readmes_task_table_names_every_task_with_its_id_and_baseline():
+    """The README keeps a short task table of its own; it must agree with the registry."""
+    from mjland.envs.gymnasium_env import gym_id
+
+    rows = {
+        cells[1].strip("`"): cells
+        for line in _section((ROOT / "README.md").read_text(), "## Tasks").splitlines()
+        if line.startswith("| `") and len(cells := [c.strip() for c in line.split("|")]) > 4
+    }
+    for domain, name in tasks.ALL_TASKS:
+        cells = rows[f"{domain}/{name}"]
+        assert cells[2] == f"`{gym_id(domain, name)}`"
+        assert cells[4].startswith(f"`{tasks.variant(domain, name).baseline.name}`")
