@@ -3,6 +3,7 @@ are documented with a unit, the README's links resolve, and the site builds with
 errors (broken links, missing pages, unresolved API references)."""
 
 import importlib.util
+import json
 import os
 import re
 import subprocess
@@ -13,6 +14,8 @@ import pytest
 import yaml
 
 from mjland import tasks
+from mjland.envs.gymnasium_env import gym_id
+from mjland.train import release
 
 ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("generate", ROOT / "docs" / "generate.py")
@@ -91,8 +94,6 @@ def _section(text, heading):
 
 def test_the_readmes_task_table_names_every_task_with_its_id_and_baseline():
     """The README keeps a short task table of its own; it must agree with the registry."""
-    from mjland.envs.gymnasium_env import gym_id
-
     rows = {
         cells[1].strip("`"): cells
         for line in _section((ROOT / "README.md").read_text(), "## Tasks").splitlines()
@@ -102,3 +103,26 @@ def test_the_readmes_task_table_names_every_task_with_its_id_and_baseline():
         cells = rows[f"{domain}/{name}"]
         assert cells[2] == f"`{gym_id(domain, name)}`"
         assert cells[4].startswith(f"`{tasks.variant(domain, name).baseline.name}`")
+
+
+def test_the_readmes_pretrained_rows_agree_with_the_shipped_cards():
+    rows = [
+        [c.strip() for c in line.split("|")[1:-1]]
+        for line in _section(
+            (ROOT / "README.md").read_text(), "## Pretrained policies"
+        ).splitlines()
+        if line.startswith("| `")
+    ]
+    checked = 0
+    for path in sorted(release.PRETRAINED.glob("*.json")):
+        card = json.loads(path.read_text())
+        variant = f" (`pretrained:{card['variant']}`)" if card.get("variant") else ""
+        policy = card["evaluation"]["policy"]
+        low, high = policy["success_ci95"]
+        row = next(r for r in rows if r[0] == f"`{card['task']}`{variant}")
+        assert row[1] == f"`{card['recipe']}`"
+        assert row[2] == card["algorithm"]
+        assert row[3] == ("yes" if card["demonstrations"] else "no")
+        assert row[4] == f"{policy['success_rate']:.0%} ({low:.0%}-{high:.0%})"
+        checked += 1
+    assert checked == len(list(release.PRETRAINED.glob("*.json")))
