@@ -279,6 +279,7 @@ class RunningWaves:
             np.zeros(shape),
         )
         self.ramp_s = np.zeros(num_worlds)
+        self._amplitude_rates = np.zeros(shape)  # amplitudes x omegas, made once per `set`
         self._dt = float(dt)
         self._rotation = np.ones(shape, dtype=complex)
         self._phasor = np.ones(shape, dtype=complex)
@@ -290,24 +291,39 @@ class RunningWaves:
         self.omegas[world] = profile.omegas
         self.phases[world] = profile.phases
         self.ramp_s[world] = profile.ramp_s
+        self._amplitude_rates[world] = self.amplitudes[world] * self.omegas[world]
         self._rotation[world] = np.exp(1j * self.omegas[world] * self._dt)
         self._time[world] = np.nan
 
     def position_and_velocity(self, time: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Returns (position, velocity) (N, A) at each world's time (N,), ramp included."""
+        time = self._advance(time)
+        wave = np.sum(self.amplitudes * self._phasor.real, axis=-1)
+        wave_rate = -np.sum(self._amplitude_rates * self._phasor.imag, axis=-1)
+        weight, rate = _cosine_ramp(time, self.ramp_s)
+        return weight[:, None] * wave, rate[:, None] * wave + weight[:, None] * wave_rate
+
+    def position(self, time: ArrayLike) -> np.ndarray:
+        """Returns position_and_velocity(time)[0] without computing the velocity."""
+        time = self._advance(time)
+        wave = np.sum(self.amplitudes * self._phasor.real, axis=-1)
+        weight, _ = _cosine_ramp(time, self.ramp_s)
+        return weight[:, None] * wave
+
+    def _advance(self, time: ArrayLike) -> np.ndarray:
+        """Brings every world's phasors to its time (N,), which it returns as an array."""
         time = np.asarray(time, dtype=float)
         advanced = time == self._time + self._dt
         fresh = ~advanced & (time != self._time)
-        if advanced.any():
+        if advanced.all():  # the common step: in place, without gathering by mask
+            self._phasor *= self._rotation
+        elif advanced.any():
             self._phasor[advanced] *= self._rotation[advanced]
         if fresh.any():
             angle = self.omegas[fresh] * time[fresh, None, None] + self.phases[fresh]
             self._phasor[fresh] = np.exp(1j * angle)
         self._time = time.copy()
-        wave = np.sum(self.amplitudes * self._phasor.real, axis=-1)
-        wave_rate = -np.sum(self.amplitudes * self.omegas * self._phasor.imag, axis=-1)
-        weight, rate = _cosine_ramp(time, self.ramp_s)
-        return weight[:, None] * wave, rate[:, None] * wave + weight[:, None] * wave_rate
+        return time
 
 
 def synthesize(

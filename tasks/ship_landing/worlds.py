@@ -514,7 +514,7 @@ class ShipLandingWorlds(base.Worlds):
     def before_velocity_stage(self, sim: base.SimArrays) -> None:
         """Sets every world's wind for its current time: the mean plus the gusts (`full`)."""
         if self.config.free_flight:
-            gusts, _ = self.gust_waves.position_and_velocity(sim.time())
+            gusts = self.gust_waves.position(sim.time())
             if self.airwake is None:
                 sim.wind[:] = self.mean_wind + gusts
             else:
