@@ -31,7 +31,7 @@ import numpy as np
 import torch
 
 from mjland import policies, tasks
-from mjland.evaluation.protocol import one_torch_thread
+from mjland.evaluation.protocol import one_torch_thread, run_episode
 from mjland.policies import export
 from mjland.train import release
 
@@ -39,22 +39,31 @@ _WARMUP = 50  # calls before timing
 _ROUND = 100  # calls per turn
 
 
+class _Recording:
+    """A policy that acts as another one and keeps a copy of every observation it is given."""
+
+    def __init__(self, policy: policies.Policy) -> None:
+        self.policy, self.seen = policy, []
+
+    def reset(self, env: object, seed: int | None) -> None:
+        self.policy.reset(env, seed)
+
+    def __call__(self, observation: dict) -> np.ndarray:
+        self.seen.append({k: np.array(v) for k, v in observation.items()})
+        return self.policy(observation)
+
+
 def observations(task: str, policy: policies.CheckpointPolicy, seed: int, episodes: int) -> list:
     """Returns the observations the policy meets on the first card episodes."""
     domain, name = tasks.split_name(task)
-    seen = []
+    recording = _Recording(policy)
     env = tasks.load(domain, name, {"random": seed})
     try:
         for episode in range(episodes):
-            env.task._random = np.random.RandomState(seed + episode)
-            time_step = env.reset()
-            policy.reset(env, seed + episode)
-            while not time_step.last():
-                seen.append({k: np.array(v) for k, v in time_step.observation.items()})
-                time_step = env.step(policy(time_step.observation))
+            run_episode(env, recording, seed + episode)
     finally:
         env.close()
-    return seen
+    return recording.seen
 
 
 def timed(calls: dict[str, object], inputs: dict[str, list], total: int) -> dict[str, float]:
@@ -91,13 +100,7 @@ def main() -> None:
                 out = Path(folder) / f"{card_path.stem}{suffix}"
                 export.export(policies.checkpoint_path(spec, task), out, fmt, task)
                 exported[fmt] = policies.resolve(str(out), task)
-            keys = exported["onnx"].metadata["observation"]
-            flat = [
-                np.concatenate([np.asarray(o[e["key"]], np.float32).reshape(-1) for e in keys])[
-                    None
-                ]
-                for o in seen
-            ]
+            flat = [exported["onnx"].flatten(o)[None] for o in seen]
             largest = {
                 fmt: max(
                     float(np.max(np.abs(np.asarray(p.act(o), float) - checkpoint.act(o))))

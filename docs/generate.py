@@ -203,8 +203,8 @@ def pretrained_page() -> str:
         "TorchScript) |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for path in sorted(release.PRETRAINED.glob("*.json")):
-        card = json.loads(path.read_text())
+    cards = {path.stem: json.loads(path.read_text()) for path in release.PRETRAINED.glob("*.json")}
+    for _, card in sorted(cards.items()):
         evaluated = card["evaluation"]
         policy, baseline = evaluated["policy"], evaluated["baseline"]
         low, high = policy["success_ci95"]
@@ -223,10 +223,9 @@ def pretrained_page() -> str:
             f"{card['frames']:,} | {wall} | {card['met']} | {digests or '-'} |"
         )
     lines += ["", "Each card's note says what limits its result and what was tried:", ""]
-    for path in sorted(release.PRETRAINED.glob("*.json")):
-        card = json.loads(path.read_text())
+    for stem, card in sorted(cards.items()):
         if card.get("note"):
-            lines += [f"- **{path.stem}**: {card['note']}", ""]
+            lines += [f"- **{stem}**: {card['note']}", ""]
     return "\n".join(lines)
 
 

@@ -512,19 +512,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--exports", action="store_true", help="record the exported files' checksums in cards"
     )
     args = parser.parse_args(argv)
+    names = [card_stem(args.task, args.variant)] if args.task else None
+    cards = [p for p in sorted(PRETRAINED.glob("*.json")) if not names or p.stem in names]
     if args.exports:
-        names = [card_stem(args.task, args.variant)] if args.task else None
-        for path in sorted(PRETRAINED.glob("*.json")):
-            if not names or path.stem in names:
-                checksums = record_exports(path)
-                print(
-                    f"{path.stem}: "
-                    + ", ".join(f"{f} {c['sha256'][:12]}" for f, c in checksums.items())
-                )
+        for path in cards:
+            checksums = record_exports(path)
+            print(
+                f"{path.stem}: "
+                + ", ".join(f"{f} {c['sha256'][:12]}" for f, c in checksums.items())
+            )
         return 0
     if args.check:
-        names = [card_stem(args.task, args.variant)] if args.task else None
-        cards = [p for p in sorted(PRETRAINED.glob("*.json")) if not names or p.stem in names]
         failed = False
         for path in cards:
             differences = check_card(path, update=args.update)

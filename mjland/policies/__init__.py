@@ -147,14 +147,28 @@ def shipped_path(spec: str, task: str) -> Path | None:
     return None
 
 
+def _shipped_file(spec: str, task: str) -> Path | None:
+    """Returns the file of the shipped policy a spec names for `task`, None when the spec
+    names no shipped policy, or PolicyError (naming the tasks that have one) when it is not
+    shipped."""
+    path = shipped_path(spec, task)
+    if path is not None and not path.is_file():
+        names = (f"{domain}/{name}" for domain, name in tasks.ALL_TASKS)
+        shipped = [n for n in names if shipped_path(spec, n).is_file()]
+        raise PolicyError(
+            f"no {spec} policy shipped for {task}; available: {', '.join(shipped) or 'none yet'}"
+        )
+    return path
+
+
 def checkpoint_path(spec: str, task: str | None = None) -> Path:
     """Returns the checkpoint file a spec names: a file, a run folder's policy.safetensors, or
     the shipped policy of `task` ("pretrained", "pretrained:robust"); PolicyError otherwise."""
     if spec.partition(":")[0] == "pretrained":
         if task is None:
             raise PolicyError(f"{spec} needs --task: which task's shipped policy")
-        path = shipped_path(spec, task)
-        if path is None or not path.is_file():
+        path = _shipped_file(spec, task)
+        if path is None:
             raise PolicyError(f"no {spec} policy shipped for {task}")
         return path
     path = Path(spec)
@@ -177,15 +191,8 @@ def resolve(spec: str, task: str) -> Policy:
         return tasks.baseline(*tasks.split_name(task))
     if spec == "random":
         return RandomPolicy()
-    path = shipped_path(spec, task)
+    path = _shipped_file(spec, task)
     if path is not None:
-        if not path.is_file():
-            names = (f"{domain}/{name}" for domain, name in tasks.ALL_TASKS)
-            shipped = [n for n in names if shipped_path(spec, n).is_file()]
-            raise PolicyError(
-                f"no {spec} policy shipped for {task}; available: "
-                f"{', '.join(shipped) or 'none yet'}"
-            )
         return CheckpointPolicy(path, task)
     if spec.endswith(tuple(export.FORMATS.values())):
         return export.ExportedPolicy(spec, task)

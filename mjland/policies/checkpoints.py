@@ -102,6 +102,15 @@ def read_metadata(path: str | os.PathLike) -> dict:
     return metadata
 
 
+def read_checksum(path: str | os.PathLike) -> str:
+    """Returns the SHA-256 of a checkpoint's tensors as written with them (`checksum`), from
+    its header alone; `load_checkpoint` is what verifies it against the tensors."""
+    try:
+        return str(_header(Path(path))[_CHECKSUM_KEY])
+    except (KeyError, ValueError, OSError, TypeError, MemoryError) as error:
+        raise PolicyError(f"corrupt checkpoint {path}: no tensor checksum ({error})") from None
+
+
 def _header(path: Path) -> dict[str, str]:
     """Returns a safetensors file's __metadata__, checking the header's size first."""
     size = path.stat().st_size

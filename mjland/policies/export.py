@@ -12,7 +12,7 @@ tasks, the argmax are inside the graph. The metadata (JSON; ONNX `metadata_props
 TorchScript's extra file `mjland.json`) records the order, shapes and units of the observation,
 the action's kind and bounds, the task, the control step the policy acts at (a policy trained
 at a longer step holds each action for that many env steps; `ExportedPolicy` does) and the
-source checkpoint's tensor checksum. docs/export.md describes the files for their users.
+source checkpoint's tensor checksum. docs/training/export.md describes the files for their users.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ import numpy as np
 import torch
 
 from mjland import tasks
-from mjland.policies.checkpoints import PolicyError, checksum, load_checkpoint
+from mjland.policies.checkpoints import PolicyError, read_checksum
 from mjland.policies.networks import CheckpointPolicy, NetworkPolicy
 from mjland.sim.files import atomic_path
 
@@ -106,7 +106,7 @@ def metadata(policy: CheckpointPolicy, task: str, source: str | os.PathLike) -> 
         "control_timestep": policy.control_timestep,
         "source": {
             "file": Path(source).name,
-            "tensors_sha256": checksum(load_checkpoint(source)[0]),
+            "tensors_sha256": read_checksum(source),
         },
     }
 
@@ -249,11 +249,15 @@ class ExportedPolicy(NetworkPolicy):
         """Runs the exported graph alone on flat float32 observations (batch, D)."""
         return self._graph(observations)
 
-    def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
-        flat = np.concatenate(
+    def flatten(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Returns an observation dict as the graph's input row: (D,) float32, the keys in the
+        metadata's order, each flattened row-major."""
+        return np.concatenate(
             [np.asarray(observation[key], dtype=np.float32).reshape(-1) for key in self._keys]
         )
-        action = self._graph(flat[None, :])[0]
+
+    def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        action = self._graph(self.flatten(observation)[None, :])[0]
         if self._action["kind"] == "discrete":
             return np.array(int(action))
         return action.astype(np.float64)
