@@ -37,6 +37,7 @@ from torchrl.objectives import SoftUpdate
 
 from mjland import policies
 from mjland.evaluation import evaluate_fastest
+from mjland.evaluation.protocol import headline
 from mjland.sim.files import remove_leftovers
 from mjland.train import checkpoints, collect, replay
 from mjland.train.config import Run, TrainingError
@@ -218,14 +219,9 @@ def evaluate_policy(run: Run, policy: Any) -> dict[str, Any]:
 def evaluation_scalars(report: Mapping[str, Any], run: Run) -> dict[str, float]:
     """Returns the scalars logged of an evaluation report: success, the return's mean, min
     and max, the mean episode length in control steps, and the run's wall clock so far."""
-    values = {"eval/success_rate": report["success_rate"], "eval/wall_s": run.wall_s}
-    returns = report["metrics"].get("return", {})
-    for name, statistic in (("return", "mean"), ("return_min", "min"), ("return_max", "max")):
-        if returns.get(statistic) is not None:
-            values[f"eval/{name}"] = returns[statistic]
-    steps = [row["steps"] for row in report.get("per_episode", ())]
-    if steps:
-        values["eval/steps"] = sum(steps) / len(steps)
+    numbers = headline(report)
+    values = {"eval/success_rate": numbers.pop("success_rate"), "eval/wall_s": run.wall_s}
+    values.update({f"eval/{name}": value for name, value in numbers.items()})
     return values
 
 

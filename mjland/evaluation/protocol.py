@@ -214,6 +214,21 @@ def assemble_report(
     }
 
 
+def headline(report: Mapping[str, Any]) -> dict[str, float]:
+    """Returns a report's headline numbers: success_rate, the return's mean, min and max
+    (return, return_min, return_max) and steps, the mean episode length in control steps;
+    those a report lacks are left out."""
+    values = {"success_rate": report["success_rate"]}
+    returns = report["metrics"].get("return", {})
+    for name, statistic in (("return", "mean"), ("return_min", "min"), ("return_max", "max")):
+        if returns.get(statistic) is not None:
+            values[name] = returns[statistic]
+    steps = [row["steps"] for row in report.get("per_episode", ())]
+    if steps:
+        values["steps"] = sum(steps) / len(steps)
+    return values
+
+
 def episode_row(seed: int, outcome: Mapping[str, Any], episode_return: float, steps: int) -> dict:
     """Returns one episode's row of a report: seed, success, reason, metrics, return, steps."""
     row = {"seed": int(seed), "success": bool(outcome["success"])}  # int: numpy's are not JSON

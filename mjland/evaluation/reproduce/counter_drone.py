@@ -20,7 +20,7 @@ import numpy as np
 
 from mjland.evaluation import plots
 from mjland.evaluation.batched import evaluate_fastest
-from mjland.evaluation.protocol import wilson_interval
+from mjland.evaluation.protocol import headline, wilson_interval
 from mjland.evaluation.reproduce.common import Context, Training, quick_overrides
 
 PAPER = {
@@ -181,16 +181,7 @@ def _logged_test(history: dict[str, list[tuple[int, float]]]) -> dict[str, Any] 
 
 def _evaluated_test(report: dict[str, Any]) -> dict[str, Any]:
     """Returns an evaluation report as a test row's values."""
-    returns = report["metrics"]["return"]
-    steps = [row["steps"] for row in report["per_episode"]]
-    return {
-        "return": returns["mean"],
-        "return_max": returns["max"],
-        "return_min": returns["min"],
-        "success_rate": report["success_rate"],
-        "steps": float(np.mean(steps)),
-        "episodes": report["episodes"],
-    }
+    return {**headline(report), "episodes": report["episodes"]}
 
 
 def _test_cells(values: dict[str, Any] | None) -> list[Any]:
