@@ -32,24 +32,34 @@ def check_actions(spec: specs.Array, action: Any, num_worlds: int) -> tuple[np.n
     TaskError naming the expected action.
     """
     value = np.asarray(action)
-    if value.dtype == bool or value.dtype.kind not in "iuf":
+    kind = value.dtype.kind
+    if value.dtype == bool or kind not in "iuf":
         raise TaskError(f"{_expected(spec)}, got {value.dtype} values {_shown(value, num_worlds)}")
     if isinstance(spec, specs.DiscreteArray):
         if value.size != num_worlds:
             raise TaskError(f"{_expected(spec)}, got shape {_shape(value, num_worlds)}")
-        numbers = value.reshape(num_worlds).astype(np.float64)
-        bad = ~np.isfinite(numbers)
-        chosen = np.where(bad, 0.0, numbers)
-        if np.any(chosen != np.round(chosen)) or np.any((chosen < 0) | (chosen >= spec.num_values)):
+        if kind == "f":  # integer-valued floats, or NaN / inf for a world that diverged
+            numbers = value.reshape(num_worlds).astype(np.float64)
+            bad = ~np.isfinite(numbers)
+            numbers = np.where(bad, 0.0, numbers)
+            whole = np.all(numbers == np.round(numbers))
+        else:  # integers: always finite and whole
+            numbers, bad, whole = value.reshape(num_worlds), np.zeros(num_worlds, bool), True
+        if not whole or np.any((numbers < 0) | (numbers >= spec.num_values)):
             raise TaskError(f"{_expected(spec)}, got {_shown(value, num_worlds)}")
-        return chosen.astype(np.int64), bad
+        return numbers.astype(np.int64), bad
     shape = (num_worlds, *spec.shape)
     if value.shape != shape and not (spec.shape == (1,) and value.shape == (num_worlds,)):
         raise TaskError(f"{_expected(spec)}, got shape {_shape(value, num_worlds)}")
     value = value.reshape(shape).astype(np.float64)
-    bad = ~np.isfinite(value).reshape(num_worlds, -1).all(axis=1)
-    value = np.where(world_rows(bad, value), np.broadcast_to(spec.minimum, spec.shape), value)
-    return np.clip(value, spec.minimum, spec.maximum), bad
+    finite = np.isfinite(value)
+    if finite.all():
+        bad = np.zeros(num_worlds, bool)
+    else:
+        bad = ~finite.reshape(num_worlds, -1).all(axis=1)
+        value = np.where(world_rows(bad, value), np.broadcast_to(spec.minimum, spec.shape), value)
+    # np.clip's arithmetic (NaN is gone), without its wrapper's cost on one world's action
+    return np.minimum(np.maximum(value, spec.minimum), spec.maximum), bad
 
 
 def _expected(spec: specs.Array) -> str:

@@ -28,7 +28,8 @@ their sensors (mjland.tasks.sensing) and their actions through the actuators' de
 from __future__ import annotations
 
 import abc
-from collections.abc import Callable, Mapping
+import functools
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any, ClassVar
 
 import mujoco
@@ -53,6 +54,19 @@ REASONS = (
 )
 SUCCESS_REASONS = frozenset({"landed", "caught"})
 REASON_INDEX = {reason: index for index, reason in enumerate(REASONS)}
+
+
+def reason_table(names: Iterable[str]) -> np.ndarray:
+    """Returns a lookup table over REASONS, True at `names`: `table[reason]` is whether each
+    world's reason (indices into REASONS) is one of them, in one indexing step."""
+    names = set(names)
+    unknown = names - set(REASONS)
+    if unknown:
+        raise ValueError(f"unknown episode reasons {sorted(unknown)}")
+    return np.array([reason in names for reason in REASONS])
+
+
+SUCCESS_TABLE = reason_table(SUCCESS_REASONS)
 TIME_TOLERANCE = 1e-9  # (s) an episode at its time limit within this has reached it
 # MuJoCo's warnings that it reset a world whose state had blown up (NaN, inf or beyond 1e10).
 UNSTABLE = np.array(
@@ -78,10 +92,23 @@ class SensorLayout:
             start = int(model.sensor_adr[i])
             self.slices[model.sensor(i).name] = slice(start, start + int(model.sensor_dim[i]))
         self.size = int(model.nsensordata)
+        self._splits: list[tuple[np.ndarray, dict[str, np.ndarray]]] = []  # newest last
 
     def split(self, sensordata: np.ndarray) -> dict[str, np.ndarray]:
-        """Returns {name: array (N, dim)} views of a (N, nsensordata) array."""
-        return {name: sensordata[:, index] for name, index in self.slices.items()}
+        """Returns {name: array (N, dim)} views of a (N, nsensordata) array (do not modify the
+        dict).
+
+        The views of the two arrays last split are kept and handed out again for the same
+        array object: the runners' sensordata is one persistent array that every step rewrites
+        in place, which its views follow, and the task logic splits it several times a step
+        (with now and then a snapshot between).
+        """
+        for array, views in self._splits:
+            if array is sensordata:
+                return views
+        views = {name: sensordata[:, index] for name, index in self.slices.items()}
+        self._splits = [*self._splits[-1:], (sensordata, views)]
+        return views
 
 
 class SimArrays:
@@ -225,6 +252,12 @@ class Worlds(abc.ABC):
     def action_spec(self) -> specs.Array:
         """Returns one world's action spec."""
 
+    @functools.cached_property
+    def action_contract(self) -> specs.Array:
+        """One world's action spec, built once: every control step checks its actions
+        against it (begin_control_step), and the spec depends on the task's kwargs alone."""
+        return self.action_spec()
+
     def observation_spec(self) -> Mapping[str, specs.Array] | None:
         """Returns one world's observation specs, or None to infer them from an observation."""
         return None
@@ -313,7 +346,8 @@ class Worlds(abc.ABC):
 
     def rewards(self, sim: SimArrays) -> np.ndarray:
         """Returns every world's reward (N,) as a learner gets it: 0 where it diverged."""
-        return np.where(self.diverged, 0.0, self.reward(sim))
+        reward = self.reward(sim)
+        return np.where(self.diverged, 0.0, reward) if self.diverged.any() else reward
 
     def running(self) -> np.ndarray:
         """Returns whether each world's episode is still running (N,)."""
@@ -335,7 +369,7 @@ def begin_control_step(worlds: Worlds, sim: SimArrays, action: Any) -> None:
 
     Worlds whose action is not finite end as "physics_diverged" (check_actions).
     """
-    checked, bad = actions.check_actions(worlds.action_spec(), action, worlds.num_worlds)
+    checked, bad = actions.check_actions(worlds.action_contract, action, worlds.num_worlds)
     if bad.any():
         worlds.diverge(bad)
     worlds.before_control_step(sim, worlds.action_delay.delay(checked))
@@ -359,18 +393,20 @@ def physics_steps(
     warnings = sim.unstable()
     for _ in range(count):
         stepping = worlds.stepping()
-        live = ~worlds.diverged if stepping is None else stepping & ~worlds.diverged
         ids = None
-        if not live.all():
-            if not live.any():
-                break  # every world is frozen: its episode ended inside this control step
-            ids = np.flatnonzero(live)
+        if stepping is not None or worlds.diverged.any():
+            live = ~worlds.diverged if stepping is None else stepping & ~worlds.diverged
+            if not live.all():
+                if not live.any():
+                    break  # every world is frozen: its episode ended inside this control step
+                ids = np.flatnonzero(live)
         worlds.before_physics_step(sim)
         before, time_before = sim.sensordata.copy(), sim.time().copy()
         advance(ids)
         now = sim.unstable()
-        if np.any(now > warnings):
-            worlds.diverge(now > warnings)
+        rose = now > warnings
+        if rose.any():
+            worlds.diverge(rose)
         warnings = now
         worlds.after_physics_step(sim, before, time_before)
         if after is not None:

@@ -56,6 +56,9 @@ def saturated(terms: Mapping[str, np.ndarray], weights: Mapping[str, float]) -> 
     return -sum(weights[name] * value / (1.0 + value) for name, value in terms.items())
 
 
+_NEUTRAL = base.reason_table(("running", "timeout"))  # endings that pay nothing
+
+
 def terminal_reward(
     reason: np.ndarray, excess: np.ndarray | None = None, grading: float = 0.0
 ) -> np.ndarray:
@@ -63,8 +66,8 @@ def terminal_reward(
     +1 for a success, -1 for any other ending but a timeout, 0 while running or at a timeout.
     With `crash_grading` (`grading` > 0), a crash gives back graded_crash of its touchdowns'
     `excess` over the landing limits (landing_excess)."""
-    success = np.isin(reason, [base.REASON_INDEX[r] for r in base.SUCCESS_REASONS])
-    neutral = np.isin(reason, [base.REASON_INDEX["running"], base.REASON_INDEX["timeout"]])
+    success = base.SUCCESS_TABLE[reason]
+    neutral = _NEUTRAL[reason]
     terminal = np.where(success, 1.0, np.where(neutral, 0.0, -1.0))
     if grading > 0 and excess is not None:
         crashed = reason == base.REASON_INDEX["crashed"]

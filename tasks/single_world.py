@@ -53,21 +53,24 @@ class WorldsPhysics(engine.Physics):
         """Returns this physics as a single world of arrays (views, built once)."""
         if self._sim is None:
             data, model = self.data, self.model
+            # Like the views, the callables read this physics' one MjData (held since built).
+            raw = data.ptr
+            warnings = raw.warning.number  # (mjNWARNING,) counts, a view of the data
             self._sim = SimArrays(
                 data.qpos[None],
                 data.qvel[None],
                 data.act[None],
                 data.ctrl[None],
                 data.sensordata[None],
-                lambda: np.array([self.data.time]),
+                lambda: np.array([raw.time]),
                 model.opt.wind[None],
                 data.mocap_pos[None],
                 data.mocap_quat[None],
-                lambda: np.array([self.data.ncon]),
+                lambda: np.array([raw.ncon]),
                 lambda name: getattr(self.model.ptr, name)[None],
                 lambda i: (self.model.ptr, self.data.ptr),
                 self.renderer,
-                lambda: np.array([sum(self.data.ptr.warning[i].number for i in UNSTABLE)]),
+                lambda: np.add.reduce(warnings[UNSTABLE], keepdims=True),
             )
         return self._sim
 
@@ -185,7 +188,7 @@ class WorldsTask(suite_base.Task):
         self._steps += 1
 
     def action_spec(self, physics: WorldsPhysics) -> specs.Array:
-        return self._attach(physics).action_spec()
+        return self._attach(physics).action_contract
 
     def observation_spec(self, physics: WorldsPhysics) -> collections.OrderedDict:
         worlds = self._attach(physics)

@@ -107,7 +107,7 @@ class WorldBatch:
             self._model_field,
             self.world,
             self.renderer,
-            lambda: warnings[:, base.UNSTABLE, 1].sum(axis=1),
+            lambda: np.add.reduce(warnings[:, base.UNSTABLE, 1], axis=1),
         )
         self.worlds = self.task.domain.worlds(self.task.config, model, num_worlds)
         self.worlds.control_timestep = self.control_timestep
@@ -229,7 +229,7 @@ class WorldBatch:
         """Returns success, reason (indices into REASONS, "timeout" where truncated), metrics."""
         reason = self.worlds.reason.copy()
         reason[truncated] = base.REASON_INDEX["timeout"]
-        success = np.isin(reason, [base.REASON_INDEX[r] for r in base.SUCCESS_REASONS])
+        success = base.SUCCESS_TABLE[reason]
         values = {name: self.worlds.values[name].copy() for name in self.outcome_names}
         return {"success": success, "reason": reason, **values}
 

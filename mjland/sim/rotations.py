@@ -9,6 +9,13 @@ from __future__ import annotations
 import numpy as np
 
 
+def norm(vectors: np.ndarray, axis: int = -1, keepdims: bool = False) -> np.ndarray:
+    """Returns the Euclidean norms of real vectors along `axis`: np.linalg.norm's arithmetic
+    (the square root of add.reduce over the squares, the same bits), without the checks and
+    dispatch that cost more than the arithmetic on one world's vectors."""
+    return np.sqrt(np.add.reduce(vectors * vectors, axis=axis, keepdims=keepdims))
+
+
 def euler_angles(quat: np.ndarray) -> np.ndarray:
     """Returns Z-Y-X Euler angles (roll, pitch, yaw) (N, 3) of quaternions (N, 4)."""
     return np.stack(roll_pitch_yaw(quat), axis=1)
@@ -31,7 +38,11 @@ def yaw(quat: np.ndarray) -> np.ndarray:
 def z_axis(quat: np.ndarray) -> np.ndarray:
     """Returns the world-frame direction (N, 3) of the body z axis of quaternions (N, 4)."""
     w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
-    return np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=1)
+    axis = np.empty((len(quat), 3))
+    axis[:, 0] = 2 * (x * z + w * y)
+    axis[:, 1] = 2 * (y * z - w * x)
+    axis[:, 2] = 1 - 2 * (x * x + y * y)
+    return axis
 
 
 def rotation_matrix(quat: np.ndarray) -> np.ndarray:

@@ -298,17 +298,27 @@ class RunningWaves:
     def position_and_velocity(self, time: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Returns (position, velocity) (N, A) at each world's time (N,), ramp included."""
         time = self._advance(time)
-        wave = np.sum(self.amplitudes * self._phasor.real, axis=-1)
-        wave_rate = -np.sum(self._amplitude_rates * self._phasor.imag, axis=-1)
+        wave = np.add.reduce(self.amplitudes * self._phasor.real, axis=-1)
+        wave_rate = -np.add.reduce(self._amplitude_rates * self._phasor.imag, axis=-1)
+        if self._past_ramps(time):
+            return wave, wave_rate
         weight, rate = _cosine_ramp(time, self.ramp_s)
         return weight[:, None] * wave, rate[:, None] * wave + weight[:, None] * wave_rate
 
     def position(self, time: ArrayLike) -> np.ndarray:
         """Returns position_and_velocity(time)[0] without computing the velocity."""
         time = self._advance(time)
-        wave = np.sum(self.amplitudes * self._phasor.real, axis=-1)
+        wave = np.add.reduce(self.amplitudes * self._phasor.real, axis=-1)
+        if self._past_ramps(time):
+            return wave
         weight, _ = _cosine_ramp(time, self.ramp_s)
         return weight[:, None] * wave
+
+    def _past_ramps(self, time: np.ndarray) -> bool:
+        """Returns whether every world is at or past the end of its start-up ramp, where the
+        ramp's weight is exactly 1 and its rate exactly 0 (cos(pi) is -1 in floating point),
+        so that the sums stand as they are: most steps skip the ramp's arithmetic."""
+        return bool(np.logical_and.reduce(time >= self.ramp_s))
 
     def _advance(self, time: ArrayLike) -> np.ndarray:
         """Brings every world's phasors to its time (N,), which it returns as an array."""

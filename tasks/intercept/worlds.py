@@ -37,6 +37,7 @@ from mjland.tasks.intercept.config import (
 _CATCH_BONUS = 100.0  # (-) on the catching action
 _FAILURE_PENALTY = 100.0  # (-) on a collision or geofence exit
 _PENALTY_BRACKET = 50  # (actions) the step penalty grows by 1 every 50 actions
+_FAILED = base.reason_table(("collision", "geofence"))  # endings the reward penalises
 _RUNNING, _CAUGHT, _COLLISION, _GEOFENCE = (
     base.REASON_INDEX[r] for r in ("running", "caught", "collision", "geofence")
 )
@@ -67,7 +68,7 @@ def step_penalty(step: np.ndarray) -> np.ndarray:
 def reward(reason: np.ndarray, step: np.ndarray) -> np.ndarray:
     """Returns the reward (N,) of action number `step` ending in `reason` (REASONS indices)."""
     caught = reason == base.REASON_INDEX["caught"]
-    failed = np.isin(reason, [base.REASON_INDEX["collision"], base.REASON_INDEX["geofence"]])
+    failed = _FAILED[reason]
     return (
         -step_penalty(step)
         + np.where(caught, _CATCH_BONUS, 0.0)
@@ -78,7 +79,7 @@ def reward(reason: np.ndarray, step: np.ndarray) -> np.ndarray:
 def potential(pursuer: np.ndarray, target: np.ndarray) -> np.ndarray:
     """Returns reward=potential's Phi (N,) within (-1, 0]: the pursuer-to-target distance over
     POTENTIAL_DISTANCE, saturated (shaping.saturated); 0 at the target."""
-    distance = np.linalg.norm(target - pursuer, axis=1)
+    distance = rotations.norm(target - pursuer, axis=1)
     return shaping.saturated({"distance": distance / POTENTIAL_DISTANCE}, {"distance": 1.0})
 
 
@@ -89,7 +90,7 @@ def observe_scalars(
     offset = target - pursuer
     return {
         "target_offset": flight.to_heading_frame(offset, heading),
-        "distance": np.linalg.norm(offset, axis=1, keepdims=True),
+        "distance": rotations.norm(offset, axis=1, keepdims=True),
         "time_fraction": (np.asarray(step, float) / MAX_STEPS)[:, None],
     }
 

@@ -43,6 +43,7 @@ _VX_WEIGHT = 0.3  # (1/(m/s)) per m/s of horizontal speed
 _VY_WEIGHT = 0.5  # (1/(m/s)) per m/s of vertical speed
 _ALTITUDE_WEIGHT = 0.1  # (1/m) per metre of altitude
 _STEP_PENALTY = 0.05  # (-) per step
+_FAILED = base.reason_table(("crashed", "out_of_bounds"))  # endings Eq. 4 penalises
 # reward=eq3, the paper's Eq. 3: Eq. 4 plus distance, velocity and stability terms
 _EQ3_DISTANCE_WEIGHT = 0.05  # (1/m) per metre of |x - x_t| + |y|
 _EQ3_SPEED_WEIGHT = 0.1  # (1/(m/s)) per m/s of |vx| + |vy|
@@ -93,7 +94,7 @@ def altitude(sensors: Mapping[str, np.ndarray]) -> np.ndarray:
 
 def horizontal_error(sensors: Mapping[str, np.ndarray]) -> np.ndarray:
     """Returns the horizontal distance (N,) from the centre of mass to the pad centre, in m."""
-    return np.linalg.norm(sensors["position"][:, :2] - sensors["pad_position"][:, :2], axis=1)
+    return rotations.norm(sensors["position"][:, :2] - sensors["pad_position"][:, :2], axis=1)
 
 
 def pad_reference(
@@ -129,26 +130,23 @@ def thrust_magnitude(forces: np.ndarray, jets: np.ndarray) -> np.ndarray:
 
     `jets` (k,) counts the thrusters behind each actuator (the roll couple has two).
     """
-    total = np.abs(forces[:, 0]) * jets[0]
+    scaled = np.abs(forces) * jets
+    total = scaled[:, 0]
     for k in range(1, len(jets)):  # left to right, so every world sums in the same order
-        total = total + np.abs(forces[:, k]) * jets[k]
+        total = total + scaled[:, k]
     return total
 
 
 def observe_planar(sensors: Mapping[str, np.ndarray], gimbal: bool) -> dict[str, np.ndarray]:
     """Returns the planar observation (tables in the module docstring) for N worlds."""
     position, velocity = sensors["position"], sensors["linear_velocity"]
-    rocket = np.stack(
-        [
-            position[:, 0],
-            altitude(sensors),
-            velocity[:, 0],
-            velocity[:, 2],
-            pitch_angle(sensors),
-            sensors["gyro"][:, 1],
-        ],
-        axis=1,
-    )
+    rocket = np.empty((len(position), 6))
+    rocket[:, 0] = position[:, 0]
+    rocket[:, 1] = altitude(sensors)
+    rocket[:, 2] = velocity[:, 0]
+    rocket[:, 3] = velocity[:, 2]
+    rocket[:, 4] = pitch_angle(sensors)
+    rocket[:, 5] = sensors["gyro"][:, 1]
     observation = {"rocket": rocket, "pad": _pad(sensors)}
     if gimbal:
         observation["gimbal_angle"] = sensors["gimbal_y_angle"]
@@ -173,12 +171,15 @@ def observe_3d(sensors: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 
 def _pad(sensors: Mapping[str, np.ndarray]) -> np.ndarray:
-    return np.stack([sensors["pad_position"][:, 0], sensors["pad_velocity"][:, 0]], axis=1)
+    pad = np.empty((len(sensors["pad_position"]), 2))
+    pad[:, 0] = sensors["pad_position"][:, 0]
+    pad[:, 1] = sensors["pad_velocity"][:, 0]
+    return pad
 
 
 def touched(touch: np.ndarray) -> np.ndarray:
     """Returns whether the rocket touches anything (N,) from its touch sensors' readings (N, k)."""
-    return np.any(touch > 0, axis=1)
+    return np.logical_or.reduce(touch > 0, axis=1)
 
 
 def touchdown_metrics(sensors: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -223,14 +224,12 @@ def reward(kind: str, sensors: Mapping[str, np.ndarray], reason: np.ndarray) -> 
       plain:  delta alone.
     """
     landed = reason == base.REASON_INDEX["landed"]
-    failed = (reason == base.REASON_INDEX["crashed"]) | (
-        reason == base.REASON_INDEX["out_of_bounds"]
-    )
+    failed = _FAILED[reason]
     delta = np.where(landed, _LANDED_BONUS, 0.0) - np.where(failed, _CRASH_PENALTY, 0.0)
     if kind == "plain":
         return delta
     velocity = sensors["linear_velocity"]
-    horizontal, vertical = np.linalg.norm(velocity[:, :2], axis=1), np.abs(velocity[:, 2])
+    horizontal, vertical = rotations.norm(velocity[:, :2], axis=1), np.abs(velocity[:, 2])
     error, height = horizontal_error(sensors), np.abs(altitude(sensors))
     shaped = (
         -_ERROR_WEIGHT * error
@@ -242,7 +241,7 @@ def reward(kind: str, sensors: Mapping[str, np.ndarray], reason: np.ndarray) -> 
     if kind == "shaped":
         return shaped
     tilt = np.radians(tilt_deg(sensors))
-    rate = np.linalg.norm(sensors["gyro"], axis=1)
+    rate = rotations.norm(sensors["gyro"], axis=1)
     return (
         shaped
         - _EQ3_DISTANCE_WEIGHT * (error + height)
@@ -280,7 +279,7 @@ def potential(sensors: Mapping[str, np.ndarray]) -> np.ndarray:
         "altitude": height,
         "error": horizontal_error(sensors),
         "descent": np.abs(-relative[:, 2] - profile),
-        "drift": np.linalg.norm(relative[:, :2], axis=1),
+        "drift": rotations.norm(relative[:, :2], axis=1),
         "tilt": tilt_deg(sensors),
     }
     terms = {name: value / _POTENTIAL_SCALES[name] for name, value in distances.items()}

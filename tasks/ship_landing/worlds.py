@@ -65,6 +65,7 @@ _HEIGHT_WEIGHT = 0.01  # (1/m) shaping per metre of clearance, per step
 _SPEED_WEIGHT = 0.005  # (1/(m/s)) shaping per m/s of approach speed beyond the glide slope
 _GLIDE_SLOPE = 0.5  # (1/s) approach speed the shaping tolerates per metre of clearance
 _SCALE = 100.0  # (-) `scaled` divides the `distance` reward by this, so returns are O(1)
+_FAILED = base.reason_table(("crashed", "out_of_bounds"))  # endings the rewards penalise
 # `potential`: terminal +-1 and potential-based shaping (docs/domains.md). Phi weighs the
 # clearance, the approach speed's error from a glide profile and (`full`) the horizontal
 # offset, horizontal speed and tilt, each over the scale at which it matters.
@@ -107,14 +108,10 @@ def deck_point_velocity(sensors: Mapping[str, np.ndarray]) -> np.ndarray:
     """Returns the velocity (N, 3) of the deck point under the vehicle (rotation included)."""
     lever = sensors["position"] - sensors["deck_position"]
     w = sensors["deck_angular_velocity"]
-    rotation = np.stack(
-        [
-            w[:, 1] * lever[:, 2] - w[:, 2] * lever[:, 1],
-            w[:, 2] * lever[:, 0] - w[:, 0] * lever[:, 2],
-            w[:, 0] * lever[:, 1] - w[:, 1] * lever[:, 0],
-        ],
-        axis=1,
-    )
+    rotation = np.empty_like(lever)  # w x lever
+    rotation[:, 0] = w[:, 1] * lever[:, 2] - w[:, 2] * lever[:, 1]
+    rotation[:, 1] = w[:, 2] * lever[:, 0] - w[:, 0] * lever[:, 2]
+    rotation[:, 2] = w[:, 0] * lever[:, 1] - w[:, 1] * lever[:, 0]
     return sensors["deck_velocity"] + rotation
 
 
@@ -138,7 +135,8 @@ def observe_vertical(
         "relative_velocity": relative_velocity[:, None],
         "acceleration": sensors["accelerometer"][:, 2:3],
         "deck_heave": np.concatenate([sensors["deck_heave"], sensors["deck_heave_rate"]], axis=1),
-        "rotor_thrust": thrust.mean(axis=1, keepdims=True) / max_thrust,
+        # the mean's arithmetic (sum, then over the count) without np.mean's wrapper
+        "rotor_thrust": np.add.reduce(thrust, axis=1, keepdims=True) / thrust.shape[1] / max_thrust,
     }
 
 
@@ -159,10 +157,13 @@ def observe_full(
     }
 
 
-def touched(sensors: Mapping[str, np.ndarray]) -> np.ndarray:
-    """Returns whether the vehicle touches anything (N,) from its touch sensors."""
-    names = [f"touch_{foot}" for foot in _FEET] + ["touch_frame"]
-    return np.any(np.concatenate([sensors[name] for name in names], axis=1) > 0, axis=1)
+TOUCH_SENSORS = (*(f"touch_{foot}" for foot in _FEET), "touch_frame")
+
+
+def touched(touch: np.ndarray) -> np.ndarray:
+    """Returns whether the vehicle touches anything (N,) from its touch sensors' readings
+    (N, k), TOUCH_SENSORS in order."""
+    return np.logical_or.reduce(touch > 0, axis=1)
 
 
 def touchdown_metrics(sensors: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -242,14 +243,14 @@ def reward(
     (`potential`, for learners, is the Worlds' own: terminal_reward plus its shaping.)
     """
     landed = reason == base.REASON_INDEX["landed"]
-    failed = np.isin(reason, [base.REASON_INDEX["crashed"], base.REASON_INDEX["out_of_bounds"]])
+    failed = _FAILED[reason]
     terminal = np.where(landed, _LANDED_BONUS, 0.0) - np.where(failed, _CRASH_PENALTY, 0.0)
     if kind == "sparse":
         return terminal
     clearance = np.maximum(relative_height(sensors), 0.0)
     approach = deck_point_velocity(sensors)[:, 2] - sensors["linear_velocity"][:, 2]
     excess_approach = np.maximum(approach - _GLIDE_SLOPE * clearance, 0.0)
-    overspeed = np.nan_to_num(np.maximum(touchdown_vz - _LANDING_VZ, 0.0))
+    overspeed = np.fmax(touchdown_vz - _LANDING_VZ, 0.0)  # 0 where NaN (no touchdown)
     shaped = (
         terminal
         - _HEIGHT_WEIGHT * clearance
@@ -277,8 +278,8 @@ def potential(sensors: Mapping[str, np.ndarray], free_flight: bool) -> np.ndarra
     if free_flight:
         offset = sensors["position"][:, :2] - sensors["deck_position"][:, :2]
         cos_tilt = np.clip(rotations.z_axis(sensors["orientation"])[:, 2], -1.0, 1.0)
-        terms["offset"] = np.linalg.norm(offset, axis=1) / _POTENTIAL_OFFSET
-        terms["drift"] = np.linalg.norm(relative[:, :2], axis=1) / _POTENTIAL_SPEED
+        terms["offset"] = rotations.norm(offset, axis=1) / _POTENTIAL_OFFSET
+        terms["drift"] = rotations.norm(relative[:, :2], axis=1) / _POTENTIAL_SPEED
         terms["tilt"] = np.degrees(np.arccos(cos_tilt)) / _POTENTIAL_TILT
     return shaping.saturated(terms, _POTENTIAL_WEIGHTS["full" if free_flight else "vertical"])
 
@@ -299,6 +300,7 @@ class Indices:
         self.deck_qpos = model.jnt_qposadr[[find(joint, name) for name in _DECK_JOINTS]]
         self.vehicle_qpos = model.jnt_qposadr[find(joint, "root" if free_flight else "vertical")]
         self.gyro = self.layout.slices["gyro"]
+        self.touch = np.array([self.layout.slices[name].start for name in TOUCH_SENSORS])
 
 
 AIRWAKE_PERIOD = 0.02  # (s) how often the airwake is evaluated at the vehicle
@@ -525,9 +527,10 @@ class ShipLandingWorlds(base.Worlds):
         self, sim: base.SimArrays, before: np.ndarray, time_before: np.ndarray
     ) -> None:
         """Keeps, for worlds touching anything for the first time, the state before the step."""
-        first = touched(self.index.layout.split(sim.sensordata)) & np.isnan(self.touchdown_time)
-        self.touchdown[first] = before[first]
-        self.touchdown_time[first] = time_before[first]
+        first = touched(sim.sensordata[:, self.index.touch]) & np.isnan(self.touchdown_time)
+        if first.any():
+            self.touchdown[first] = before[first]
+            self.touchdown_time[first] = time_before[first]
 
     def after_control_step(self, sim: base.SimArrays) -> None:
         """Classifies the running worlds after a control step: landed, crashed, out of bounds."""
@@ -568,12 +571,23 @@ class ShipLandingWorlds(base.Worlds):
 
     def observe(self, sim: base.SimArrays) -> dict[str, np.ndarray]:
         """Returns the task's observation arrays for every world."""
-        return self.observe_worlds(sim, np.arange(self.num_worlds))
+        sensors = self.index.layout.split(sim.sensordata)  # the runner's arrays, no gathering
+        thrust = sim.act[:, self.airframe.rotor_act]
+        return self._observe(sim, sensors, thrust, np.arange(self.num_worlds))
 
     def observe_worlds(self, sim: base.SimArrays, ids: np.ndarray) -> dict[str, np.ndarray]:
         """Returns the observation arrays of worlds `ids` (`vision` renders only theirs)."""
         sensors = self.index.layout.split(sim.sensordata[ids])
         thrust = sim.act[ids][:, self.airframe.rotor_act]
+        return self._observe(sim, sensors, thrust, ids)
+
+    def _observe(
+        self,
+        sim: base.SimArrays,
+        sensors: Mapping[str, np.ndarray],
+        thrust: np.ndarray,
+        ids: np.ndarray,
+    ) -> dict[str, np.ndarray]:
         observe = observe_full if self.config.free_flight else observe_vertical
         arrays = observe(sensors, thrust, self.airframe.max_thrust)
         if not self.config.vision:
