@@ -11,6 +11,11 @@ stepping 256 worlds without TorchRL, mjland.envs.batch.BatchedEnv at N = 1, 16, 
 and physics steps/s) and DMControlWrapper's frames/s, with the ratios the batched env is
 judged by: physics steps/s over the raw loop's, frames/s over DMControlWrapper's.
 
+Part 3 prints the throughput targets, each with its ratio (>= 1 meets it): one world
+through dm_env and Gymnasium at >= 10k steps/s on ship_landing/vertical and rocket/discrete,
+the batched env at N = 256 at >= 0.8x mujoco.batch's frames/s, and frames/s that grow from
+N = 64 to N = 256.
+
 Everything is measured in this one run (these machines are noisy: compare ratios).
 
     python benchmarks/env_speed.py [--seconds 2]
@@ -143,7 +148,7 @@ def batched_env_loop(domain: str, task: str, num_worlds: int, seconds: float) ->
     return num_worlds * _rate(step, seconds / 2)
 
 
-def batched_part(seconds: float) -> None:
+def batched_part(seconds: float, results: dict) -> None:
     print()
     print(f"{'task':24} {'loop':22} {'frames/s':>10} {'physics/s':>10} {'x raw':>7} {'x dmc':>7}")
     for domain, task in TASKS:
@@ -167,7 +172,36 @@ def batched_part(seconds: float) -> None:
                 f"{label:24} {name:22} {frames:10.0f} {physics:10.0f} "
                 f"{physics / raw:7.3f} {frames / wrapper:7.2f}"
             )
-    print("targets at N=256: physics/s >= 0.5 x raw and frames/s >= 25 x DMControlWrapper")
+        results[f"{domain}/{task}"].update(dict(rows))
+
+
+def print_targets(results: dict) -> None:
+    """Prints each throughput target with its ratio (>= 1 meets it), from this run's figures."""
+    print()
+    print(f"{'target':70} {'measured':>10} {'ratio':>7}")
+    rows = []
+    for name in ("ship_landing/vertical", "rocket/discrete"):
+        for api in ("dm_env", "gymnasium"):
+            rate = results[name].get(api)
+            if rate is not None:
+                rows.append(
+                    (f"{name} {api} >= {SINGLE_TARGET} steps/s", rate, rate / SINGLE_TARGET)
+                )
+    for name, figures in results.items():
+        if "BatchedEnv N=256" not in figures:
+            continue
+        engine, batched = figures["mujoco.batch N=256"], figures["BatchedEnv N=256"]
+        rows.append(
+            (f"{name} BatchedEnv N=256 >= 0.8 x mujoco.batch", batched, batched / engine / 0.8)
+        )
+        growth = figures["BatchedEnv N=256"] / figures["BatchedEnv N=64"]
+        rows.append((f"{name} BatchedEnv frames/s grow from N=64 to N=256 (x)", growth, growth))
+    for label, measured, ratio in rows:
+        mark = "" if ratio >= 1.0 else "  (not met)"
+        print(f"{label:70} {measured:10.2f} {ratio:7.2f}{mark}")
+
+
+SINGLE_TARGET = 10_000  # (steps/s) one world through dm_env and Gymnasium
 
 
 def main() -> None:
@@ -175,15 +209,18 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=2.0, help="time per measurement")
     args = parser.parse_args()
     loops = {"dm_env": dm_env_loop, "gymnasium": gym_loop, "torchrl": torchrl_loop}
+    results: dict[str, dict[str, float]] = {f"{d}/{t}": {} for d, t in TASKS}
     print(f"{'task':24} {'api':10} {'steps/s':>10} {'x raw':>7}")
     for domain, task in TASKS:
         raw = raw_loop(domain, task, args.seconds)
         print(f"{domain + '/' + task:24} {'raw mj_step':10} {raw:10.0f} {1.0:7.3f}")
         for name, loop in loops.items():
             rate = loop(domain, task, args.seconds)
+            results[f"{domain}/{task}"][name] = rate
             print(f"{'':24} {name:10} {rate:10.0f} {rate / raw:7.3f}")
     print("steps are control steps (2 physics steps of 0.01 s each)")
-    batched_part(args.seconds)
+    batched_part(args.seconds, results)
+    print_targets(results)
 
 
 if __name__ == "__main__":
