@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -336,6 +337,16 @@ class RunningWaves:
         return time
 
 
+@functools.lru_cache(maxsize=16)
+def geometric_edges(low: float, high: float, count: int) -> np.ndarray:
+    """Returns np.geomspace(low, high, count), made once per arguments (read-only): the bin
+    edges of every episode's components are these multiples of its corner frequency, and
+    geomspace costs more than the rest of a draw."""
+    edges = np.geomspace(low, high, count)
+    edges.setflags(write=False)
+    return edges
+
+
 def synthesize(
     random: UniformSource,
     hs: float,
@@ -361,7 +372,7 @@ def synthesize(
     if not 0.0 < low < high:
         raise ValueError(f"band={band!r} must be (low, high) multiples of wp with 0 < low < high")
     wp = 2.0 * math.pi / tp
-    edges = wp * np.geomspace(low, high, n_components + 1)
+    edges = wp * geometric_edges(low, high, n_components + 1)
     widths = np.diff(edges)
     offsets = np.asarray(random.uniform(0.0, 1.0, n_components), dtype=float)
     phases = np.asarray(random.uniform(0.0, 2.0 * math.pi, n_components), dtype=float)

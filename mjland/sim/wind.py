@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from mjland.sim.waves import WaveProfile
+from mjland.sim.waves import WaveProfile, geometric_edges
 
 LENGTH_SCALE = 50.0  # (m) MIL-F-8785C low-altitude L_u at about 15 m height, rounded
 GUST_INTENSITY = 0.1  # (-) horizontal sigma per m/s of mean wind (MIL-F-8785C: sigma_u = 0.1 W20)
@@ -46,7 +46,7 @@ def gust_axis(random: Any, sigma: float, length_scale: float, speed: float) -> W
     Always draws the same number of random numbers, so later draws do not depend on sigma.
     """
     corner = speed / length_scale
-    edges = corner * np.geomspace(_BAND[0], _BAND[1], COMPONENTS + 1)
+    edges = corner * geometric_edges(_BAND[0], _BAND[1], COMPONENTS + 1)
     omegas = edges[:-1] + random.uniform(0.0, 1.0, COMPONENTS) * np.diff(edges)
     phases = random.uniform(0.0, 2.0 * math.pi, COMPONENTS)
     amplitudes = np.sqrt(2.0 * dryden_spectrum(omegas, 1.0, length_scale, speed) * np.diff(edges))

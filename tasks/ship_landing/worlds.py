@@ -425,9 +425,6 @@ class ShipLandingWorlds(base.Worlds):
                 ),
             )
             self.gust_waves.set(world, draw.gusts)
-            self.gust_sigma[world] = np.sqrt(np.sum(draw.gusts.amplitudes**2, axis=-1) / 2.0)
-            if self.airwake is not None:  # the ship's frame is level at the start
-                self.airwake.set_wind(np.array([world]), draw.mean_wind[None])
             sim.qpos[world, index.deck_qpos] = 0.0
             height = MEAN_DECK_HEIGHT + draw.start_clearance + GEAR_DEPTH
             start = index.vehicle_qpos
@@ -446,6 +443,12 @@ class ShipLandingWorlds(base.Worlds):
             self.values["hs_m"][world] = draw.hs
             self.values["tp_s"][world] = draw.tp
             self.values["wind_mps"][world] = float(np.linalg.norm(draw.mean_wind))
+        # Over all the worlds at once (elementwise, so each world's values are its own).
+        gusts = np.array([draw.gusts.amplitudes for draw in draws]).reshape(len(ids), 3, -1)
+        self.gust_sigma[ids] = np.sqrt(np.sum(gusts**2, axis=-1) / 2.0)
+        if self.airwake is not None:  # the ship's frame is level at the start
+            winds = np.array([draw.mean_wind for draw in draws]).reshape(len(ids), -1)
+            self.airwake.set_wind(np.asarray(ids), winds)
         self.touchdown[ids] = np.nan
         self.touchdown_time[ids] = self.below_since[ids] = self.touchdown_vz[ids] = np.nan
         self.just_ended[ids] = False
