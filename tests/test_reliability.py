@@ -203,7 +203,11 @@ BAD_COMMAND_LINES = [
         ["export", "pretrained", "--task", "rocket/gimbal", "--format", "tflite", "--out", "a"],
         "invalid choice",
     ),
-    ("no pretrained policy", ["eval", "rocket/gimbal_3d", "--policy", "pretrained"], "pretrained"),
+    (
+        "no pretrained policy",
+        ["eval", "intercept/depth_wide", "--policy", "pretrained"],
+        "pretrained",
+    ),
     (
         "policy module missing",
         ["eval", "rocket/gimbal", "--policy", "nosuchmodule:act"],

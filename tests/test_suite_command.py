@@ -70,7 +70,7 @@ def test_plan_crosses_tasks_policies_and_the_conditions_that_apply():
         ((["rockt/gimbal"], None, None), "unknown domain"),
         ((None, ["pid"], None), "unknown suite policy"),
         ((["rocket"], None, ["sea_state_3"]), "no selected task has the condition"),
-        ((["rocket/gimbal_3d"], ["pretrained"], None), "no cells"),
+        ((["intercept/depth_wide"], ["pretrained"], None), "no cells"),
     ],
 )
 def test_plan_rejects_names_that_select_nothing(arguments, message):
