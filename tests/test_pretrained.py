@@ -142,6 +142,8 @@ def test_a_target_holds_only_when_each_of_its_parts_does():
             False,
         ),
         ("rocket_gimbal_ddpg", [], "DDPGfD", True),
+        ("rocket_gimbal_ppo", [], "PPO", False),
+        ("ship_landing_vertical_sac", [], "SAC", False),
     ],
 )
 def test_a_card_names_its_algorithm(recipe, overrides, name, demos):

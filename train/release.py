@@ -142,6 +142,8 @@ def check_target(task: str, policy: Mapping[str, Any], baseline: Mapping[str, An
 def algorithm(config: Mapping[str, Any]) -> dict[str, Any]:
     """Returns a run config's algorithm by name (e.g. "Double DQN, n-step 3", "TD3") and
     whether it learned from demonstrations."""
+    if config["algorithm"] in ("ppo", "sac"):  # no demonstrations, no variants
+        return {"algorithm": config["algorithm"].upper(), "demonstrations": False}
     if config["algorithm"] == "ddpg":
         demos = int(config.get("demonstrations", {}).get("episodes", 0)) > 0
         name = "TD3" if config.get("loss", {}).get("td3") else "DDPG"
