@@ -743,6 +743,40 @@ def test_prioritized_replay_updates_priorities_with_a_demonstration_bonus(tmp_pa
     assert restored.storage.get(torch.arange(16))["x"].tolist() == list(range(16))
 
 
+def test_float16_image_storage_halves_depth_and_samples_float32(tmp_path):
+    """image_dtype=float16: depth (and next depth) stored as float16, sampled as float32 within
+    float16's rounding; the other keys untouched; the saved buffer restores the same bytes."""
+    cfg = config.ReplayBuffer(size=8, batch_size=8, image_dtype="float16")
+    keys = envs.float_image_keys("intercept/depth")
+    assert keys == ["depth"]
+    buffer = replay.make_replay_buffer(cfg, image_keys=keys)
+    depth = torch.rand(8, 84, 84) * 20.0
+    data = TensorDict(
+        {"depth": depth, "action": torch.arange(8.0), "next": {"depth": depth + 1.0}}, [8]
+    )
+    buffer.extend(data)
+    stored = buffer.storage.get(torch.arange(8))
+    assert stored["depth"].dtype == stored["next", "depth"].dtype == torch.float16
+    assert stored["action"].dtype == torch.float32
+    assert stored["depth"].nbytes == depth.nbytes // 2
+    sample = buffer.sample()
+    assert sample["depth"].dtype == torch.float32
+    index = sample["index"]
+    torch.testing.assert_close(sample["depth"], depth[index], rtol=2**-11, atol=0)
+    torch.testing.assert_close(sample["next", "depth"], depth[index] + 1.0, rtol=2**-11, atol=0)
+    assert data["depth"].dtype == torch.float32  # the collector's batch is left as it was
+    replay.save_buffer(buffer, tmp_path / "buffer.safetensors", 0)
+    restored = replay.make_replay_buffer(cfg, image_keys=keys)
+    replay.load_buffer(restored, tmp_path / "buffer.safetensors")
+    again = restored.storage.get(torch.arange(8))
+    assert again["depth"].dtype == torch.float16
+    assert torch.equal(again["depth"], stored["depth"])
+    # float32 (the default) keeps images as they come
+    plain = replay.make_replay_buffer(config.ReplayBuffer(size=8, batch_size=8), image_keys=keys)
+    plain.extend(data)
+    assert plain.storage.get(torch.arange(8))["depth"].dtype == torch.float32
+
+
 def test_demonstrations_come_from_the_baseline_in_the_training_layout(tmp_path):
     overrides = ["dqfd.enabled=true", "loss.n_steps=10", "dqfd.demo_episodes=1"]
     cfg = run.load_recipe("rocket_discrete_dqn", overrides)[1]

@@ -152,6 +152,11 @@ class ReplayBuffer:
     )
     priority_eps: float = doc(1e-6, "prioritized: added to |TD error|", above=0)
     checkpoint: bool = doc(True, "save the buffer with each checkpoint (else resume refills)")
+    image_dtype: Literal["float32", "float16"] = doc(
+        "float32",
+        "how float images (depth) are stored: float16 halves their bytes, cast back to float32 "
+        "when sampled (11 significant bits: 1 cm at 20 m)",
+    )
 
 
 @dataclasses.dataclass

@@ -41,6 +41,15 @@ def observation_specs(task: str) -> dict[str, Any]:
     return specs
 
 
+def float_image_keys(task: str) -> list[str]:
+    """Returns the task's float image observation keys (depth): two or more axes, float."""
+    return [
+        name
+        for name, spec in observation_specs(task).items()
+        if len(spec.shape) >= 2 and np.dtype(spec.dtype).kind == "f"
+    ]
+
+
 def network_inputs(
     task: str,
     scales: Mapping[str, Any] | str | None = None,

@@ -39,7 +39,7 @@ from mjland import policies
 from mjland.evaluation import evaluate_fastest
 from mjland.evaluation.protocol import headline
 from mjland.sim.files import remove_leftovers
-from mjland.train import checkpoints, collect, replay
+from mjland.train import checkpoints, collect, envs, replay
 from mjland.train.config import Run, TrainingError
 from mjland.train.logs import RunLogger, truncate_logs
 
@@ -230,7 +230,9 @@ class _Trainer:
 
     def __init__(self, run: Run, learner: Learner) -> None:
         self.run, self.learner = run, learner
-        self.buffer = replay.make_replay_buffer(run.cfg.replay_buffer, learner.sampler)
+        self.buffer = replay.make_replay_buffer(
+            run.cfg.replay_buffer, learner.sampler, envs.float_image_keys(run.cfg.env.task)
+        )
         self.extra: dict[str, Any] = {}
         remove_leftovers(run.dir)  # the temporary files of writes a kill interrupted
         if run.resumed:

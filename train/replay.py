@@ -16,6 +16,7 @@ renames them fails that test, not a resumed run):
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,7 @@ from torchrl.data import (
     TensorDictReplayBuffer,
 )
 from torchrl.data.replay_buffers.writers import TensorDictRoundRobinWriter
+from torchrl.envs.transforms import DTypeCastTransform
 
 from mjland import policies
 from mjland.train.config import ReplayBuffer, TrainingError
@@ -59,20 +61,32 @@ class DemonstrationWriter(TensorDictRoundRobinWriter):
         return index
 
 
-def make_replay_buffer(cfg: ReplayBuffer, sampler: Any = None) -> TensorDictReplayBuffer:
+def make_replay_buffer(
+    cfg: ReplayBuffer, sampler: Any = None, image_keys: Sequence[Any] = ()
+) -> TensorDictReplayBuffer:
     """Returns the replay buffer: TorchRL's TensorDictReplayBuffer on a LazyTensorStorage,
     a writer that keeps demonstrations and `sampler`, by default a PrioritizedSampler when
-    `prioritized` and a uniform one otherwise."""
+    `prioritized` and a uniform one otherwise.
+
+    With `image_dtype: float16`, the float images among `image_keys` (with their "next"
+    copies) are stored as float16 and handed out as float32: TorchRL's DTypeCastTransform,
+    whose inverse the buffer applies to what it writes and whose forward to what it samples.
+    """
     if sampler is None and cfg.prioritized:
         sampler = PrioritizedSampler(cfg.size, alpha=cfg.alpha, beta=cfg.beta, eps=cfg.priority_eps)
     elif sampler is None:
         sampler = RandomSampler()
+    transform = None
+    if cfg.image_dtype == "float16" and image_keys:
+        keys = [*image_keys, *(("next", key) for key in image_keys)]
+        transform = DTypeCastTransform(torch.float16, torch.float32, in_keys=keys, in_keys_inv=keys)
     return TensorDictReplayBuffer(
         storage=LazyTensorStorage(cfg.size),
         sampler=sampler,
         writer=DemonstrationWriter(),
         batch_size=cfg.batch_size,
         priority_key="td_error",
+        transform=transform,
     )
 
 

@@ -7,8 +7,9 @@
 # the vision baseline's (the deck finder feeding the PID), which lands about a third of its
 # episodes. On a CPU core one update of the four torsos at batch 128 costs about 0.13 s, so
 # 16 updates per 1024 frames (the full recipe: 64 at batch 256). A depth and a colour image
-# take 28 kB a step, so the buffer keeps 100k transitions (5.6 GB; the full recipe 500k).
-# Not shipped: one seed reached 0 % at 200k frames (30 min here; every evaluation at 0 %,
+# take 28 kB a step as float32 depth; stored as float16 (1 cm at 20 m), a transition of both
+# steps takes 41 kB, so the buffer keeps 100k transitions (4.1 GB; the full recipe 500k).
+# Not shipped: one seed (with float32 depth in the buffer) reached 0 % at 200k frames (30 min here; every evaluation at 0 %,
 # its flights crash or leave the arena though the cloning loss fell to 0.07). A single frame
 # holds no velocity relative to the deck, which the baseline gets by differencing frames:
 # stacked frames or a recurrent torso are the next thing to try.
@@ -23,6 +24,7 @@ collector:
 replay_buffer:
   size: 100000
   batch_size: 128
+  image_dtype: float16
 network:
   cnn_channels: [16, 32, 32]
   actor_hidden: [400, 300]
