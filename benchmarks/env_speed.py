@@ -18,7 +18,16 @@ N = 64 to N = 256.
 
 Everything is measured in this one run (these machines are noisy: compare ratios).
 
-    python benchmarks/env_speed.py [--seconds 2]
+    python benchmarks/env_speed.py [--seconds 2] [--tasks ship_landing/vertical,...]
+
+With `--backend warp` (the `gpu` extra) it measures the batched env on MuJoCo Warp instead,
+per task and N (`--num-envs`, default 1024,4096,16384): Warp's own step2 + step1 loop on the
+model (frames/s, no task logic), the batched env on Warp (BatchedEnv(backend="warp")), their
+ratio (what the numpy task logic and its host-device copies cost), and mujoco.batch's frames/s
+at the same N on this machine's CPU beside them. `--device` picks Warp's device (default: the
+first GPU, else Warp's CPU device, where the script runs for its tests):
+
+    python benchmarks/env_speed.py --backend warp --num-envs 1024,4096,16384 [--device cuda:0]
 """
 
 from __future__ import annotations
@@ -44,15 +53,15 @@ TASKS = (
 )
 
 
-def _rate(step, seconds: float) -> float:
+def _rate(step, seconds: float, warmup: int = 50, block: int = 100) -> float:
     """Returns calls of step() per second over about `seconds` (after a short warm-up)."""
-    for _ in range(50):
+    for _ in range(warmup):
         step()
     count, start = 0, time.perf_counter()
     while (elapsed := time.perf_counter() - start) < seconds:
-        for _ in range(100):
+        for _ in range(block):
             step()
-        count += 100
+        count += block
     return count / elapsed
 
 
@@ -137,7 +146,10 @@ def batch_raw_loop(domain: str, task: str, num_worlds: int, seconds: float) -> f
 
 def batched_env_loop(domain: str, task: str, num_worlds: int, seconds: float) -> float:
     """Returns frames/s (control steps of all worlds) of the batched TorchRL env."""
-    env = BatchedEnv(domain, task, num_worlds, seed=0)
+    return _batched_rate(BatchedEnv(domain, task, num_worlds, seed=0), num_worlds, seconds / 2)
+
+
+def _batched_rate(env: BatchedEnv, num_worlds: int, seconds: float) -> float:
     state = {"tensordict": env.reset()}
     action = env.action_spec.rand()
 
@@ -145,13 +157,14 @@ def batched_env_loop(domain: str, task: str, num_worlds: int, seconds: float) ->
         state["tensordict"]["action"] = action
         _, state["tensordict"] = env.step_and_maybe_reset(state["tensordict"])
 
-    return num_worlds * _rate(step, seconds / 2)
+    slow = env.core.backend == "warp"
+    return num_worlds * _rate(step, seconds, warmup=3 if slow else 50, block=1 if slow else 100)
 
 
-def batched_part(seconds: float, results: dict) -> None:
+def batched_part(seconds: float, results: dict, selected: list) -> None:
     print()
     print(f"{'task':24} {'loop':22} {'frames/s':>10} {'physics/s':>10} {'x raw':>7} {'x dmc':>7}")
-    for domain, task in TASKS:
+    for domain, task in selected:
         env = mjland.load(domain, task)
         substeps = round(env.control_timestep() / env.physics.model.opt.timestep)
         raw = raw_loop(domain, task, seconds) * substeps  # physics steps/s
@@ -182,7 +195,7 @@ def print_targets(results: dict) -> None:
     rows = []
     for name in ("ship_landing/vertical", "rocket/discrete"):
         for api in ("dm_env", "gymnasium"):
-            rate = results[name].get(api)
+            rate = results.get(name, {}).get(api)
             if rate is not None:
                 rows.append(
                     (f"{name} {api} >= {SINGLE_TARGET} steps/s", rate, rate / SINGLE_TARGET)
@@ -204,14 +217,72 @@ def print_targets(results: dict) -> None:
 SINGLE_TARGET = 10_000  # (steps/s) one world through dm_env and Gymnasium
 
 
+def warp_raw_loop(domain: str, task: str, num_worlds: int, seconds: float, device: str) -> float:
+    """Returns frames/s of MuJoCo Warp stepping the task's model alone (step2 then step1, the
+    task's substeps per frame), synchronised after each frame."""
+    from mjland.envs import warp_batch
+
+    wp, mjw = warp_batch.import_warp()
+    env = _stepped_env(domain, task)
+    model, data = env.physics.model.ptr, env.physics.data.ptr
+    substeps = round(env.control_timestep() / model.opt.timestep)
+    with wp.ScopedDevice(device):
+        warp_model = mjw.put_model(model)
+        warp_data = mjw.put_data(model, data, nworld=num_worlds, nconmax=64)
+
+        def step() -> None:
+            for _ in range(substeps):
+                mjw.step2(warp_model, warp_data)
+                mjw.step1(warp_model, warp_data)
+            wp.synchronize()
+
+        return num_worlds * _rate(step, seconds, warmup=3, block=1)
+
+
+def warp_part(selected: list, sizes: list[int], seconds: float, device: str | None) -> None:
+    from mjland.envs import warp_batch
+
+    wp, _ = warp_batch.import_warp()
+    device = device or ("cuda:0" if wp.get_cuda_device_count() else "cpu")
+    print(f"MuJoCo Warp on {device}")
+    print(f"{'task':24} {'loop':26} {'frames/s':>10} {'x warp step':>12} {'x mujoco.batch':>15}")
+    for domain, task in selected:
+        for n in sizes:
+            raw = warp_raw_loop(domain, task, n, seconds, device)
+            # the env's device is Warp's: its worlds there, its tensors beside them
+            env = BatchedEnv(domain, task, n, seed=0, device=device, backend="warp")
+            batched = _batched_rate(env, n, seconds)
+            engine = batch_raw_loop(domain, task, n, seconds) / env.core.substeps
+            label = f"{domain}/{task}"
+            print(
+                f"{label:24} {f'warp step N={n}':26} {raw:10.0f} {1.0:12.2f} {raw / engine:15.2f}"
+            )
+            print(
+                f"{'':24} {f'BatchedEnv warp N={n}':26} {batched:10.0f} {batched / raw:12.2f} "
+                f"{batched / engine:15.2f}"
+            )
+            print(f"{'':24} {f'mujoco.batch N={n} (CPU)':26} {engine:10.0f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=2.0, help="time per measurement")
+    parser.add_argument("--tasks", default=None, help="comma-separated DOMAIN/TASK (default: all)")
+    parser.add_argument("--backend", choices=("mujoco", "warp"), default="mujoco")
+    parser.add_argument("--num-envs", default="1024,4096,16384", help="--backend warp: worlds")
+    parser.add_argument("--device", default=None, help="--backend warp: Warp's device")
     args = parser.parse_args()
+    selected = TASKS
+    if args.tasks:
+        selected = [tuple(name.split("/")) for name in args.tasks.split(",")]
+    if args.backend == "warp":
+        sizes = [int(n) for n in args.num_envs.split(",")]
+        warp_part(selected, sizes, args.seconds, args.device)
+        return
     loops = {"dm_env": dm_env_loop, "gymnasium": gym_loop, "torchrl": torchrl_loop}
-    results: dict[str, dict[str, float]] = {f"{d}/{t}": {} for d, t in TASKS}
+    results: dict[str, dict[str, float]] = {f"{d}/{t}": {} for d, t in selected}
     print(f"{'task':24} {'api':10} {'steps/s':>10} {'x raw':>7}")
-    for domain, task in TASKS:
+    for domain, task in selected:
         raw = raw_loop(domain, task, args.seconds)
         print(f"{domain + '/' + task:24} {'raw mj_step':10} {raw:10.0f} {1.0:7.3f}")
         for name, loop in loops.items():
@@ -219,7 +290,7 @@ def main() -> None:
             results[f"{domain}/{task}"][name] = rate
             print(f"{'':24} {name:10} {rate:10.0f} {rate / raw:7.3f}")
     print("steps are control steps (2 physics steps of 0.01 s each)")
-    batched_part(args.seconds, results)
+    batched_part(args.seconds, results, selected)
     print_targets(results)
 
 

@@ -19,7 +19,14 @@ ROOT = Path(__file__).resolve().parent.parent
 _MAPPED = {"tasks": "tasks", "train": "train", "models": "models"}  # mjland.<name> <- <folder>
 # Imports that may sit inside a function: optional extras, and PyOpenGL, which binds its
 # platform when first imported (after mjland.render has chosen the backend).
-_LAZY = ("ray", "torchrl.collectors.distributed", "torchrl.record.loggers", "OpenGL")
+_LAZY = (
+    "ray",
+    "torchrl.collectors.distributed",
+    "torchrl.record.loggers",
+    "OpenGL",
+    "warp",
+    "mujoco_warp",
+)
 _SOURCES = ("mjland", "tasks", "train", "models")
 
 

@@ -26,6 +26,7 @@ from torchrl.data import Bounded, Categorical, Composite, OneHot, Unbounded
 from torchrl.envs import EnvBase
 
 from mjland import tasks
+from mjland.envs import warp_batch
 from mjland.render import Renderer
 from mjland.tasks import base
 
@@ -37,6 +38,8 @@ _TORCH_DTYPES = {
     np.dtype(np.int32): torch.int32,
 }
 _ACTUATION = int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+# Engines: MuJoCo's C engine through mujoco.batch, or MuJoCo Warp (the `gpu` extra).
+BACKENDS = ("mujoco", "warp")
 
 
 def _torch_spec(spec: Any, num_envs: int, device: Any) -> Any:
@@ -68,7 +71,11 @@ class WorldBatch:
         task_kwargs: Mapping[str, Any] | None = None,
         environment_kwargs: Mapping[str, Any] | None = None,
         threads: int = 0,
+        backend: str = "mujoco",
+        backend_device: str | None = None,
     ) -> None:
+        if backend not in BACKENDS:
+            raise tasks.TaskError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
         if isinstance(num_worlds, bool) or not isinstance(num_worlds, int | np.integer):
             raise tasks.TaskError(f"num_envs must be an integer >= 1, got {num_worlds!r}")
         if num_worlds < 1:
@@ -86,7 +93,14 @@ class WorldBatch:
         self.substeps = round(self.control_timestep / model.opt.timestep)
         # dm_control's own rule (steps >= time_limit / control_timestep, in floats).
         self.step_limit = self.task.time_limit / self.control_timestep
-        self.batch = mujoco.batch.Batch(model, nsim=num_worlds, nthread=threads, persistent=True)
+        self.backend = backend
+        if backend == "warp":  # MuJoCo Warp behind the same calls (mjland.envs.warp_batch)
+            device = backend_device or "cpu"
+            self.batch = warp_batch.WarpBatch(model, num_worlds, device)
+        else:
+            self.batch = mujoco.batch.Batch(
+                model, nsim=num_worlds, nthread=threads, persistent=True
+            )
         self._disable_flags = self.batch.expand("opt.disableflags")
         time, ncon = self.batch.bind("time"), self.batch.bind("ncon")
         warnings = self.batch.warning  # (N, mjNWARNING, 2): last info, count
@@ -196,7 +210,8 @@ class WorldBatch:
         self._stale[:] = True
         terminated = ~worlds.running()
         truncated = (self.steps >= self.step_limit) & ~terminated
-        return worlds.rewards(sim), terminated, truncated
+        # float64 as the specs say (Warp's float32 state can make float32 arithmetic)
+        return np.asarray(worlds.rewards(sim), dtype=np.float64), terminated, truncated
 
     def observation(self, worlds: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Returns every world's observation (fresh arrays: the batch's buffers get reused).
@@ -213,17 +228,23 @@ class WorldBatch:
             stale &= np.isin(np.arange(self.num_worlds), worlds)
         if self._observed is None:  # the first call observes every world
             observed = self.worlds.observations(self.sim)
-            self._observed = {name: np.array(value) for name, value in observed.items()}
+            self._observed = self._fresh(observed)
             stale[:] = True
         elif stale.all():
             observed = self.worlds.observations(self.sim)
-            self._observed = {name: np.array(value) for name, value in observed.items()}
+            self._observed = self._fresh(observed)
         elif stale.any():
             ids = np.flatnonzero(stale)
             for name, value in self.worlds.observations(self.sim, ids).items():
                 self._observed[name][ids] = value
         self._stale[stale] = False
         return {name: value.copy() for name, value in self._observed.items()}
+
+    def _fresh(self, observed: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Returns copies of observation arrays in their specs' dtypes (Warp's float32 sensors
+        can leave a view of them float32)."""
+        specs = self.observation_spec
+        return {name: np.array(value, dtype=specs[name].dtype) for name, value in observed.items()}
 
     def outcome(self, truncated: np.ndarray) -> dict[str, np.ndarray]:
         """Returns success, reason (indices into REASONS, "timeout" where truncated), metrics."""
@@ -240,8 +261,9 @@ class BatchedEnv(EnvBase):
     Finished worlds are reset through TorchRL's `_reset` masks (the terminal observation stays
     under "next"); `success`, `reason` (index into mjland.tasks.base.REASONS) and the task's
     metrics ride along as tensor keys, as in mjland.make_torchrl. `threads` is the batch's
-    thread count (0: all CPUs). Image tasks render every world with renderers (GL contexts)
-    the env owns: `close()` frees them.
+    thread count (0: all CPUs). `backend="warp"` runs the worlds in MuJoCo Warp on the env's
+    device (mjland.envs.warp_batch; the `gpu` extra) instead of MuJoCo's C engine. Image
+    tasks render every world with renderers (GL contexts) the env owns: `close()` frees them.
     """
 
     def __init__(
@@ -254,11 +276,24 @@ class BatchedEnv(EnvBase):
         environment_kwargs: Mapping[str, Any] | None = None,
         device: str | torch.device = "cpu",
         threads: int = 0,
+        backend: str = "mujoco",
     ) -> None:
         device = torch.device(device)
         if device.type == "cuda" and not torch.cuda.is_available():
             raise tasks.TaskError("device='cuda' requested but torch sees no CUDA device")
-        core = WorldBatch(domain, task, num_envs, seed, task_kwargs, environment_kwargs, threads)
+        # backend="warp" puts the worlds on the env's device (Warp's "cpu" or "cuda:i")
+        warp_device = "cpu" if device.type == "cpu" else f"cuda:{device.index or 0}"
+        core = WorldBatch(
+            domain,
+            task,
+            num_envs,
+            seed,
+            task_kwargs,
+            environment_kwargs,
+            threads,
+            backend=backend,
+            backend_device=warp_device,
+        )
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.core = core
         self.control_timestep = core.control_timestep

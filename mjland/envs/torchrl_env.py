@@ -77,17 +77,25 @@ def make_torchrl(
 
     num_envs = 1: the dm_control env behind DMControlWrapper (MjlandTorchEnv). num_envs > 1:
     by default the batched env (mjland.envs.batch.BatchedEnv, N worlds in one mujoco.batch);
+    backend="warp" the batched env on MuJoCo Warp (the `gpu` extra), on `device`;
     backend="dm_control" gives a SerialEnv of dm_control envs instead, the reference path.
     World i is seeded with `seed + i` either way, and both give the same episodes.
     """
     tasks.check(domain, task)
     if num_envs < 1:
         raise tasks.TaskError(f"num_envs must be >= 1, got {num_envs}")
-    if backend not in (None, "batch", "dm_control"):
-        raise tasks.TaskError(f"unknown backend {backend!r}; known: batch, dm_control")
-    if backend == "batch" or (backend is None and num_envs > 1):
+    if backend not in (None, "batch", "warp", "dm_control"):
+        raise tasks.TaskError(f"unknown backend {backend!r}; known: batch, warp, dm_control")
+    if backend in ("batch", "warp") or (backend is None and num_envs > 1):
         return BatchedEnv(
-            domain, task, num_envs, seed, task_kwargs, environment_kwargs, device=device
+            domain,
+            task,
+            num_envs,
+            seed,
+            task_kwargs,
+            environment_kwargs,
+            device=device,
+            backend="warp" if backend == "warp" else "mujoco",
         )
 
     def make(world_seed: int) -> MjlandTorchEnv:
