@@ -107,4 +107,4 @@ class Airframe:
         thrust = collective[:, None] + per_axis[:, 0:1] * signs[:, 0]
         thrust = thrust + per_axis[:, 1:2] * signs[:, 1]
         thrust = thrust + per_axis[:, 2:3] * signs[:, 2]
-        return np.clip(thrust, 0.0, self.max_thrust)
+        return np.minimum(np.maximum(thrust, 0.0), self.max_thrust)  # np.clip's arithmetic

@@ -29,6 +29,7 @@ _KP_POSITION = 3.0  # (1/s^2) acceleration per metre of reference error
 _KV_VELOCITY = 3.5  # (1/s) acceleration per m/s of reference velocity error
 _MAX_POSITION_ERROR = 1.5  # (m) per axis, so a blocked pursuer does not wind up
 _MAX_TILT = np.radians(25.0)  # (rad) caps the horizontal acceleration at g tan(25 deg)
+_HORIZONTAL_LIMIT = _GRAVITY * np.tan(_MAX_TILT)  # (m/s^2) that cap
 _MAX_VERTICAL_ACCELERATION = 4.0  # (m/s^2)
 _ATTITUDE_GAIN = np.array([250.0, 250.0, 16.0])  # (1/s^2) roll, pitch, yaw: torque / inertia
 _RATE_GAIN = np.array([28.0, 28.0, 7.0])  # (1/s) per rad/s of body-rate error
@@ -161,7 +162,7 @@ def rotor_thrusts(
         + reference.acceleration
     )
     ax, ay = acceleration[:, 0], acceleration[:, 1]
-    horizontal_limit = _GRAVITY * np.tan(_MAX_TILT)
+    horizontal_limit = _HORIZONTAL_LIMIT
     scale = horizontal_limit / np.maximum(np.hypot(ax, ay), horizontal_limit)
     vertical = _GRAVITY + np.minimum(
         np.maximum(acceleration[:, 2], -_MAX_VERTICAL_ACCELERATION), _MAX_VERTICAL_ACCELERATION
