@@ -111,6 +111,15 @@ class SensorLayout:
         return views
 
 
+def columns(indices: Any) -> slice | np.ndarray:
+    """Returns sensordata (or any) column indices as a slice when they are consecutive, so that
+    reading them takes a view instead of gathering a copy; as they are otherwise."""
+    indices = np.asarray(indices, dtype=np.int64)
+    if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
+        return slice(int(indices[0]), int(indices[0]) + indices.size)
+    return indices
+
+
 class SimArrays:
     """(N, ...) arrays over the MuJoCo state of N worlds: what task logic reads and writes.
 

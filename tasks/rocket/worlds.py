@@ -320,10 +320,10 @@ class Indices:
         pad = find(joint, "pad_slide")
         self.pad_qpos, self.pad_qvel = int(model.jnt_qposadr[pad]), int(model.jnt_dofadr[pad])
         self.pad_x = self.layout.slices["pad_position"].start
-        self.touch = np.array([self.layout.slices[name].start for name in _TOUCH])
+        self.touch = base.columns([self.layout.slices[name].start for name in _TOUCH])
         # Thruster force sensors the task's model has, and the jets behind each.
         thrusters = [name for name in _THRUSTERS if f"{name}_force" in self.layout.slices]
-        self.thrust = np.array([self.layout.slices[f"{n}_force"].start for n in thrusters])
+        self.thrust = base.columns([self.layout.slices[f"{n}_force"].start for n in thrusters])
         self.jets = np.array([_RCS_ROLL_THRUSTERS if n == "rcs_roll" else 1.0 for n in thrusters])
         # Flame and plumes, in the command slots' order of throttle, left and right.
         self.flames = np.array([find(geom, n) for n in ("flame", "plume_left", "plume_right")])

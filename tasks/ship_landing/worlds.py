@@ -300,7 +300,7 @@ class Indices:
         self.deck_qpos = model.jnt_qposadr[[find(joint, name) for name in _DECK_JOINTS]]
         self.vehicle_qpos = model.jnt_qposadr[find(joint, "root" if free_flight else "vertical")]
         self.gyro = self.layout.slices["gyro"]
-        self.touch = np.array([self.layout.slices[name].start for name in TOUCH_SENSORS])
+        self.touch = base.columns([self.layout.slices[name].start for name in TOUCH_SENSORS])
 
 
 AIRWAKE_PERIOD = 0.02  # (s) how often the airwake is evaluated at the vehicle
