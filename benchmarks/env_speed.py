@@ -42,9 +42,11 @@ import torch
 from torchrl.data import OneHot
 
 import mjland
+from mjland.envs import warp_batch
 from mjland.envs.batch import BatchedEnv
 from mjland.envs.gymnasium_env import gym_id
 
+SINGLE_TARGET = 10_000  # (steps/s) one world through dm_env and Gymnasium
 TASKS = (
     ("ship_landing", "vertical"),
     ("ship_landing", "full"),
@@ -214,21 +216,15 @@ def print_targets(results: dict) -> None:
         print(f"{label:70} {measured:10.2f} {ratio:7.2f}{mark}")
 
 
-SINGLE_TARGET = 10_000  # (steps/s) one world through dm_env and Gymnasium
-
-
 def warp_raw_loop(domain: str, task: str, num_worlds: int, seconds: float, device: str) -> float:
     """Returns frames/s of MuJoCo Warp stepping the task's model alone (step2 then step1, the
     task's substeps per frame), synchronised after each frame."""
-    from mjland.envs import warp_batch
-
     wp, mjw = warp_batch.import_warp()
     env = _stepped_env(domain, task)
-    model, data = env.physics.model.ptr, env.physics.data.ptr
+    model = env.physics.model.ptr
     substeps = round(env.control_timestep() / model.opt.timestep)
+    warp_model, warp_data = warp_batch.put_worlds(model, num_worlds, device)
     with wp.ScopedDevice(device):
-        warp_model = mjw.put_model(model)
-        warp_data = mjw.put_data(model, data, nworld=num_worlds, nconmax=64)
 
         def step() -> None:
             for _ in range(substeps):
@@ -240,8 +236,6 @@ def warp_raw_loop(domain: str, task: str, num_worlds: int, seconds: float, devic
 
 
 def warp_part(selected: list, sizes: list[int], seconds: float, device: str | None) -> None:
-    from mjland.envs import warp_batch
-
     wp, _ = warp_batch.import_warp()
     device = device or ("cuda:0" if wp.get_cuda_device_count() else "cpu")
     print(f"MuJoCo Warp on {device}")

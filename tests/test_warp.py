@@ -23,6 +23,7 @@ import pytest
 
 from mjland import tasks
 from mjland.envs.batch import WorldBatch
+from mjland.tasks import base
 
 _HAS_WARP = all(importlib.util.find_spec(name) for name in ("warp", "mujoco_warp"))
 needs_warp = pytest.mark.skipif(
@@ -88,6 +89,32 @@ def test_warp_worlds_follow_the_c_engine(task, steps, tolerance, discrete):
         if not running.any():
             break
     assert np.array_equal(engines[0].worlds.reason, engines[1].worlds.reason)
+    # every world's bodies where the C engine has them, those whose episode ended (and so were
+    # left out of the last steps) included
+    for world in range(_WORLDS):
+        reference = engines[0].world(world)[1].xpos.copy()
+        poses = engines[1].world(world)[1].xpos
+        worst = (np.abs(poses - reference) / np.maximum(np.abs(reference), 1.0)).max()
+        assert worst <= tolerance, f"{task} world {world} body poses: {worst:.2e}"
+
+
+@needs_warp
+def test_a_world_left_out_of_the_steps_keeps_its_poses_and_contacts():
+    """intercept/state, no command: world 0 of seed 0 hits an obstacle on its seventh action
+    and is left out of the physics steps after it while the others fly on; Warp steps every
+    world and puts world 0's state back, whose body poses and contacts must follow it."""
+    engines = [WorldBatch("intercept", "state", 3, seed=0, backend=b) for b in ("mujoco", "warp")]
+    for batch in engines:
+        batch.reset(np.arange(3))
+    for _ in range(9):
+        results = [batch.step(np.zeros(3, dtype=np.int64)) for batch in engines]
+    ended = [ended for _, ended, _ in results]
+    assert ended[0].tolist() == ended[1].tolist() == [True, False, False]
+    collision = base.REASON_INDEX["collision"]
+    assert engines[0].worlds.reason[0] == engines[1].worlds.reason[0] == collision
+    reference, poses = (batch.world(0)[1].xpos.copy() for batch in engines)
+    assert np.abs(poses - reference).max() <= 1e-3
+    assert engines[0].sim.ncon()[0] == engines[1].sim.ncon()[0]
 
 
 @needs_warp

@@ -11,8 +11,9 @@ Warp's arrays are float32, so a world here follows the C engine's (float64) with
 rounding, not bit for bit: tests/test_warp.py states the tolerance. Where Warp differs from
 mujoco.batch:
 
-- `step(ids)` with a subset steps every world, then puts back the state of the others (Warp
-  steps all its worlds at once); `forward(ids)` likewise keeps the others' sensors.
+- `step(ids)` with a subset steps every world, then puts back the state of the others and
+  recomputes their position and velocity stages from it (Warp steps all its worlds at once);
+  `forward(ids)` likewise keeps the others' sensors.
 - `opt.disableflags` is one value for every world in Warp: `expand` gives per-world flags, and
   `forward(ids)` applies those of the worlds it computes for that call.
 - MuJoCo's instability warnings do not exist in Warp: a world whose position, velocity or
@@ -35,10 +36,19 @@ import numpy as np
 from mjland.tasks.options import TaskError
 
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
-_ACTUATION = int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
-# Data fields bound per world, and those a subset step puts back for the worlds it left out.
-_STATE = ("qpos", "qvel", "act", "ctrl", "mocap_pos", "mocap_quat", "time", "qacc_warmstart")
-_BOUND = (*_STATE, "sensordata")
+# The Data fields a subset step puts back for the worlds it left out.
+_KEPT = (
+    "qpos",
+    "qvel",
+    "act",
+    "ctrl",
+    "mocap_pos",
+    "mocap_quat",
+    "time",
+    "qacc_warmstart",
+    "sensordata",
+)
+_MIN_CONTACTS = 64  # contacts allocated per world at least (the model's nconmax when larger)
 
 
 def import_warp() -> tuple[Any, Any]:
@@ -55,6 +65,17 @@ def import_warp() -> tuple[Any, Any]:
     return warp, mujoco_warp
 
 
+def put_worlds(model: mujoco.MjModel, nworld: int, device: Any) -> tuple[Any, Any]:
+    """Returns Warp's (Model, Data) of `nworld` worlds of `model` at its forwarded default
+    state, on `device`."""
+    wp, mjw = import_warp()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    with wp.ScopedDevice(device):
+        contacts = max(model.nconmax, _MIN_CONTACTS)
+        return mjw.put_model(model), mjw.put_data(model, data, nworld=nworld, nconmax=contacts)
+
+
 class WarpBatch:
     """N worlds of one model in MuJoCo Warp, with mujoco.batch.Batch's calls (module docs)."""
 
@@ -64,16 +85,13 @@ class WarpBatch:
         self.nsim = int(nsim)
         self.device = wp.get_device(device)
         self._mjm = model
-        data = mujoco.MjData(model)
-        mujoco.mj_forward(model, data)
-        with wp.ScopedDevice(self.device):
-            self._model = mjw.put_model(model)
-            self._data = mjw.put_data(model, data, nworld=self.nsim, nconmax=max(model.nconmax, 64))
+        self._model, self._data = put_worlds(model, self.nsim, self.device)
         # name: (device array, its host array in the device's shape, the (N, ...) view given out)
         self._host: dict[str, tuple[Any, np.ndarray, np.ndarray]] = {}
         self._model_fields: dict[str, tuple[Any, np.ndarray, np.ndarray]] = {}
         self._disable = np.full(self.nsim, int(model.opt.disableflags), dtype=np.int64)
-        self.warning = np.zeros((self.nsim, data.warning.number.shape[0], 2), np.int64)
+        warnings = mujoco.MjData(model).warning.number.shape[0]
+        self.warning = np.zeros((self.nsim, warnings, 2), np.int64)
         self.status = np.zeros(self.nsim, dtype=np.int64)
         self._ncon = np.zeros(self.nsim, dtype=np.int64)
         # sensordata columns of the acceleration-stage sensors (touch, accelerometer, forces):
@@ -97,10 +115,22 @@ class WarpBatch:
 
     # -- Arrays. ---------------------------------------------------------------------------
 
+    def _on_host(self, array: Any) -> np.ndarray:
+        """Returns a device array on the host: the device's memory on the CPU device, else a
+        copy."""
+        return array.numpy() if self.device.is_cpu else array.numpy().copy()
+
+    def _write(self, array: Any, index: Any, values: np.ndarray) -> None:
+        """Writes `values` into `array[index]` through the host (sent back off the CPU)."""
+        host = self._on_host(array)
+        host[index] = values
+        if not self.device.is_cpu:
+            array.assign(host)
+
     def _mirror(self, array: Any) -> tuple[Any, np.ndarray, np.ndarray]:
         """Returns (device array, host array, its (N, ...) view): on the CPU device the host
         array is the device's memory; elsewhere a copy that _push and _pull keep in step."""
-        host = array.numpy() if self.device.is_cpu else array.numpy().copy()
+        host = self._on_host(array)
         view = host.reshape(self.nsim, -1) if host.ndim == 1 else host
         return array, host, view
 
@@ -144,7 +174,6 @@ class WarpBatch:
             for array, host, _ in self._host.values():
                 host[...] = array.numpy()
         self._count_contacts()
-        self._check_finite()
 
     def _count_contacts(self) -> None:
         count = int(self._data.nacon.numpy()[0])
@@ -179,14 +208,19 @@ class WarpBatch:
     def step(self, ids: Any = None, nstep: int = 1, stage: Any = None) -> None:
         """Advances the worlds `ids` (None: all) nstep physics steps, legacy stepping."""
         ids = None if ids is None else np.asarray(ids)
-        kept = self._keep(ids, _BOUND)
+        kept = self._keep(ids, _KEPT)
         self._push()
         with self._wp.ScopedDevice(self.device):
             for _ in range(nstep):
                 self._mjw.step2(self._model, self._data)
                 self._step1()
         self._pull()
-        self._restore(kept)
+        if kept is not None:
+            self._restore(kept)
+            with self._wp.ScopedDevice(self.device):
+                self._step1()  # the left-out worlds' poses, contacts and sensors, from their state
+            self._pull()
+        self._check_finite()
 
     def reset(self, ids: Any = None, stage: Any = None) -> None:
         """Resets the worlds `ids` to the model's defaults; computes nothing (stage NONE)."""
@@ -213,6 +247,7 @@ class WarpBatch:
             self._step1()
         self._pose_static_geoms(ids)
         self._pull()
+        self._check_finite()
         self._restore(kept)
 
     def _pose_static_geoms(self, ids: np.ndarray) -> None:
@@ -230,16 +265,14 @@ class WarpBatch:
         offset, quat = np.empty(3), np.empty(4)
         for i in range(len(ids)):
             for j in range(len(geoms)):
-                mujoco.mju_rotVecQuat(offset, geom_pos[j], xquat[i, j].astype(float))
+                body_quat = xquat[i, j].astype(float)
+                mujoco.mju_rotVecQuat(offset, geom_pos[j], body_quat)
                 positions[i, j] = xpos[i, j] + offset
-                mujoco.mju_mulQuat(quat, xquat[i, j].astype(float), geom_quat[j])
+                mujoco.mju_mulQuat(quat, body_quat, geom_quat[j])
                 mujoco.mju_quat2Mat(matrices[i, j], quat)
-        for name, values in (("geom_xpos", positions), ("geom_xmat", matrices)):
-            array = getattr(data, name)
-            host = array.numpy() if self.device.is_cpu else array.numpy().copy()
-            host[np.ix_(ids, geoms)] = values.reshape(host[np.ix_(ids, geoms)].shape)
-            if not self.device.is_cpu:
-                array.assign(host)
+        rows = np.ix_(ids, geoms)
+        self._write(data.geom_xpos, rows, positions)
+        self._write(data.geom_xmat, rows, matrices.reshape(len(ids), len(geoms), 3, 3))
 
     def _step1(self) -> None:
         """Warp's step1, keeping the acceleration-stage sensors that it zeroes (see __init__)."""
@@ -249,12 +282,7 @@ class WarpBatch:
             return
         readings = self._data.sensordata.numpy()[:, columns].copy()
         self._mjw.step1(self._model, self._data)
-        if self.device.is_cpu:
-            self._data.sensordata.numpy()[:, columns] = readings
-        else:
-            host = self._data.sensordata.numpy()
-            host[:, columns] = readings
-            self._data.sensordata.assign(host)
+        self._write(self._data.sensordata, (slice(None), columns), readings)
 
     # -- One world on the host (renders, rays). ---------------------------------------------
 
