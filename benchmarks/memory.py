@@ -24,6 +24,13 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
+
+import numpy as np
+
+from mjland import tasks
+from mjland.envs.batch import WorldBatch
+from mjland.train import envs, run
 
 TASKS = (
     "ship_landing/vertical",
@@ -45,12 +52,6 @@ def _resident_bytes() -> int:
 
 def measure_batch(name: str, num_worlds: int) -> dict[str, float]:
     """Returns the resident bytes a WorldBatch of `num_worlds` worlds of task `name` adds."""
-    import mujoco
-    import numpy as np
-
-    from mjland import tasks
-    from mjland.envs.batch import WorldBatch
-
     domain, task = tasks.split_name(name)
     before = _resident_bytes()
     batch = WorldBatch(domain, task, num_worlds, seed=0)
@@ -64,8 +65,7 @@ def measure_batch(name: str, num_worlds: int) -> dict[str, float]:
         batch.step(action)
         batch.observation()
     after = _resident_bytes()
-    model, data = batch.world(0)
-    del mujoco, model
+    data = batch.world(0)[1]
     return {
         "bytes": float(after - before),
         # what MuJoCo uses of each world's MjData: its buffer and the arena's high-water mark
@@ -76,7 +76,8 @@ def measure_batch(name: str, num_worlds: int) -> dict[str, float]:
 
 def _in_subprocess(name: str, num_worlds: int) -> dict[str, float]:
     code = (
-        "import json, sys; sys.path.insert(0, 'benchmarks'); import memory; "
+        f"import json, sys; sys.path.insert(0, {str(Path(__file__).resolve().parent)!r}); "
+        "import memory; "
         f"print(json.dumps(memory.measure_batch({name!r}, {num_worlds})))"
     )
     out = subprocess.run(
@@ -107,8 +108,6 @@ def batch_part() -> None:
 
 
 def replay_part() -> None:
-    from mjland.train import envs, run
-
     print()
     print(
         f"{'recipe':28} {'key':18} {'dtype':9} {'bytes/transition':>17} {'as uint8':>9} "

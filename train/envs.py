@@ -41,12 +41,17 @@ def observation_specs(task: str) -> dict[str, Any]:
     return specs
 
 
+def is_image(spec: Any) -> bool:
+    """Returns whether an observation spec is an image: two or more axes per world."""
+    return len(spec.shape) >= 2
+
+
 def float_image_keys(task: str) -> list[str]:
-    """Returns the task's float image observation keys (depth): two or more axes, float."""
+    """Returns the task's float image observation keys (depth)."""
     return [
         name
         for name, spec in observation_specs(task).items()
-        if len(spec.shape) >= 2 and np.dtype(spec.dtype).kind == "f"
+        if is_image(spec) and np.dtype(spec.dtype).kind == "f"
     ]
 
 
@@ -93,13 +98,13 @@ def network_inputs(
 
 
 def _image_scale(spec: Any) -> float:
-    if len(spec.shape) >= 2 and hasattr(spec, "maximum"):
+    if is_image(spec) and hasattr(spec, "maximum"):
         return 1.0 / float(np.max(spec.maximum))
     return 1.0
 
 
 def _normalised(key: str, spec: Any, stats: tuple[list[float], list[float]] | None) -> list:
-    if len(spec.shape) >= 2 or stats is None:
+    if is_image(spec) or stats is None:
         return [key, list(spec.shape), _image_scale(spec)]
     mean, std = stats
     return [key, list(spec.shape), [1.0 / s for s in std], [float(m) for m in mean]]
