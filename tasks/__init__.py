@@ -65,6 +65,13 @@ def variant(domain: str, task: str) -> Variant:
     return DOMAINS[domain].variants[task]
 
 
+def input_spreads(domain: str, task: str) -> dict[str, tuple[float, ...]]:
+    """Returns the least spread of each of a task's observations that its domain declares
+    (Domain.input_spreads): what measured input normalisation divides by at least."""
+    check(domain, task)
+    return dict(DOMAINS[domain].input_spreads)
+
+
 def task_kwargs(domain: str, task: str) -> list[str]:
     """Returns the keyword arguments a task accepts (besides random and environment_kwargs)."""
     check(domain, task)

@@ -66,6 +66,10 @@ class Domain:
     # The named conditions the suite evaluates every task under, beside its defaults: task
     # kwargs by name. A condition applies to the tasks that take all of its kwargs.
     conditions: Mapping[str, Mapping[str, Any]] = dataclasses.field(default_factory=dict)
+    # The least spread (standard deviation, per element) an observation has over the flights a
+    # policy of the domain's tasks makes, for inputs that a few seconds of random actions
+    # understate; training's measured input normalisation divides by no less.
+    input_spreads: Mapping[str, tuple[float, ...]] = dataclasses.field(default_factory=dict)
     variants: dict[str, Variant] = dataclasses.field(default_factory=dict)
     suite: containers.TaggedTasks = dataclasses.field(default_factory=containers.TaggedTasks)
 

@@ -431,3 +431,22 @@ def test_the_euler_matrix_is_the_rotation_of_the_same_angles_quaternion(angles):
     euler = np.array([angles])
     expected = rotations.rotation_matrix(rotations.from_euler(euler))
     np.testing.assert_allclose(rotations.euler_matrix(euler), expected, atol=1e-12)
+
+
+def test_declared_deck_spreads_are_those_of_pid_landings():
+    """The deck inputs' declared spreads (for input normalisation) are what landings meet:
+    within a factor of 1.5 of their standard deviation over PID landings of `full`, two in each
+    of the sea states the task draws (the declared figures are over 100 drawn ones)."""
+    seen = collections.defaultdict(list)
+    for seed in range(1000, 1014):
+        env = mjland.load("ship_landing", "full", {"random": seed, "sea_state": seed % 7})
+        policy = baseline.FullLandingPID()
+        policy.reset(env, seed)
+        step = env.reset()
+        while not step.last():
+            step = env.step(policy(step.observation))
+            for key in ("deck_attitude", "deck_heave"):
+                seen[key].append(step.observation[key])
+    for key, declared in mjland.tasks.input_spreads("ship_landing", "full").items():
+        ratio = np.asarray(declared) / np.std(seen[key], axis=0)
+        assert np.all((ratio > 1 / 1.5) & (ratio < 1.5)), (key, ratio)

@@ -16,7 +16,7 @@ import torch
 import yaml
 from tensordict import TensorDict
 
-from mjland import cli, policies
+from mjland import cli, policies, tasks
 from mjland.train import checkpoints, collect, config, ddpg, dqn, envs, loop, ppo, replay, run
 from mjland.train.config import RecipeError, Run, TrainingError
 
@@ -373,6 +373,17 @@ def test_updates_split_by_a_checkpoint_equal_updates_straight(recipe, overrides,
         assert torch.equal(value, got[name]), name
     first, _ = _state(_restored(folder)[1])
     assert any(not torch.equal(first[k], expected[k]) for k in first)  # the updates did change it
+
+
+def test_auto_input_statistics_divide_by_no_less_than_the_declared_spreads():
+    """Random actions end a ship landing before the deck moves: the deck inputs' measured
+    spreads fall below the task's declared ones, which then stand in (a measured spread would
+    not match one to the digit)."""
+    _, cfg = run.load_recipe("ship_landing_full_td3", _tiny("ship_landing_full_td3"))
+    declared = tasks.input_spreads("ship_landing", "full")
+    statistics = envs.input_statistics(cfg.env, cfg.seed)
+    for key, spreads in declared.items():
+        assert statistics[key][1] == pytest.approx(list(spreads)), key
 
 
 def test_auto_input_statistics_are_measured_once_stored_and_restored(tmp_path, capsys):

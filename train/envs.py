@@ -126,9 +126,12 @@ def input_statistics(env: Env, seed: int) -> dict[str, tuple[list[float], list[f
     TorchRL's ObservationNorm.init_stats on the recipe's training env: 256 control steps of
     uniformly random actions in every world (episodes reset as they end), under their own
     torch seed so that the figures depend on `seed` alone. Spreads below 1e-3 (a constant
-    input) are raised to it.
+    input) are raised to it, and those below the task's declared spread of an input
+    (tasks.input_spreads: the ship's deck motion, which random flights end before seeing) to
+    that.
     """
     specs = observation_specs(env.task)
+    floors = tasks.input_spreads(*tasks.split_name(env.task))
     keys = [key for key, spec in specs.items() if len(spec.shape) < 2]
     statistics = {}
     with torch.random.fork_rng():
@@ -140,6 +143,8 @@ def input_statistics(env: Env, seed: int) -> dict[str, tuple[list[float], list[f
                 transformed = TransformedEnv(base, norm, auto_unwrap=False)
                 norm.init_stats(num_iter=_STATISTICS_STEPS, reduce_dim=(0, 1), cat_dim=1)
                 std = torch.clamp(norm.scale.reshape(-1), min=_MIN_SPREAD)
+                if key in floors:
+                    std = torch.maximum(std, torch.tensor(floors[key], dtype=std.dtype))
                 statistics[key] = (norm.loc.reshape(-1).tolist(), std.tolist())
                 transformed.close(raise_if_closed=False)
         finally:

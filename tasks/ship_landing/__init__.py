@@ -114,6 +114,10 @@ DOMAIN = declarations.Domain(
         "no_airwake": {"airwake": False},
         **declarations.FIDELITY_CONDITIONS,
     },
+    # Random actions end an episode within seconds, inside the deck motion's 5 s start-up
+    # ramp, so they see a quarter of the deck's spread: these are its spreads over 100 PID
+    # landings of `full` (sea states drawn 0-6; docs/training/index.md).
+    input_spreads={"deck_attitude": (0.04, 0.02), "deck_heave": (0.5, 0.4)},
 )
 DOMAIN.add(
     declarations.Variant(
