@@ -144,10 +144,12 @@ def _cosine_ramp(t: np.ndarray, ramp_s: ArrayLike) -> tuple[np.ndarray, np.ndarr
 
     ``ramp_s`` may be one duration or one per element of ``t``; a duration of 0 means no ramp.
     """
-    ramp_s = np.broadcast_to(np.asarray(ramp_s, dtype=float), np.shape(t))
+    ramp_s = np.asarray(ramp_s, dtype=float)
+    if ramp_s.shape != np.shape(t):  # a running world's call passes one per world already
+        ramp_s = np.broadcast_to(ramp_s, np.shape(t))
     ramped = ramp_s > 0.0
     duration = np.where(ramped, ramp_s, 1.0)
-    fraction = np.clip(t / duration, 0.0, 1.0)
+    fraction = np.minimum(np.maximum(t / duration, 0.0), 1.0)  # np.clip's arithmetic
     weight = np.where(ramped, 0.5 * (1.0 - np.cos(math.pi * fraction)), 1.0)
     inside = ramped & (t > 0.0) & (t < ramp_s)
     # Evaluated only strictly inside so that the derivative is exactly 0 at both ends.
