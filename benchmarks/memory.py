@@ -32,14 +32,7 @@ from mjland import tasks
 from mjland.envs.batch import WorldBatch
 from mjland.train import envs, run
 
-TASKS = (
-    "ship_landing/vertical",
-    "ship_landing/full",
-    "rocket/discrete",
-    "rocket/gimbal",
-    "rocket/gimbal_3d",
-    "intercept/state",
-)
+TASKS = tasks.vector_tasks()
 IMAGE_RECIPES = ("intercept_depth_dqn", "ship_landing_vision_ddpg")
 SIZES = (256, 1024)
 

@@ -65,6 +65,11 @@ def variant(domain: str, task: str) -> Variant:
     return DOMAINS[domain].variants[task]
 
 
+def vector_tasks() -> list[str]:
+    """Returns every task ("domain/task") whose observations are vectors alone, no images."""
+    return [f"{d}/{t}" for d, t in ALL_TASKS if not DOMAINS[d].variants[t].images]
+
+
 def input_spreads(domain: str, task: str) -> dict[str, tuple[float, ...]]:
     """Returns the least spread of each of a task's observations that its domain declares
     (Domain.input_spreads): what measured input normalisation divides by at least."""

@@ -38,6 +38,7 @@ class Variant:
     summary: one line on what the task is. exclude: Config kwargs this task does not take.
     trajectory: (observation key, element) reports plot, when not the domain's.
     target: what a shipped policy of this task must reach on its card's episodes.
+    images: whether its observations hold camera images (rendered as it steps).
     """
 
     name: str
@@ -47,6 +48,7 @@ class Variant:
     exclude: tuple[str, ...] = ()
     trajectory: tuple[str, int] | None = None
     target: Mapping[str, Any] | None = None
+    images: bool = False
 
 
 @dataclasses.dataclass

@@ -58,6 +58,17 @@ def test_every_observation_key_is_documented_with_a_unit(domain, name):
     assert [key for key in keys if not units.get(key)] == []
 
 
+@pytest.mark.parametrize(("domain", "name"), tasks.ALL_TASKS, ids=lambda v: str(v))
+def test_a_task_declares_images_exactly_when_its_observations_hold_some(domain, name):
+    env = tasks.load(domain, name, {"random": 0})
+    try:
+        images = any(len(spec.shape) >= 2 for spec in env.observation_spec().values())
+    finally:
+        env.close()
+    assert tasks.variant(domain, name).images == images
+    assert (f"{domain}/{name}" in tasks.vector_tasks()) == (not images)
+
+
 def test_the_nav_lists_every_reference_page():
     config = yaml.safe_load((ROOT / "mkdocs.yml").read_text())
     section = next(entry["API reference"] for entry in config["nav"] if "API reference" in entry)

@@ -10,14 +10,7 @@ from mjland.tasks import dynamics, sensing
 from tests.test_batch import _actions, _assert_same, _batched_rollout, _dm_rollout, _plan
 
 _EVERYTHING = {"dynamics": "wide", "sensing": "degraded", "latency_steps": 2}
-_FAST_TASKS = [
-    "ship_landing/vertical",
-    "ship_landing/full",
-    "rocket/discrete",
-    "rocket/gimbal",
-    "rocket/gimbal_3d",
-    "intercept/state",
-]
+_FAST_TASKS = mjland.tasks.vector_tasks()  # no rendering
 
 
 @pytest.mark.parametrize("name", _FAST_TASKS)

@@ -41,6 +41,10 @@ _CASES = [
 _WORLDS = 3
 
 
+def test_the_equivalence_cases_cover_every_task_without_images():
+    assert sorted(case[0] for case in _CASES) == sorted(tasks.vector_tasks())
+
+
 def _actions(batch: WorldBatch, discrete: int | None) -> np.ndarray:
     spec = batch.action_spec
     if hasattr(spec, "num_values"):

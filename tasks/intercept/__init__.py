@@ -115,6 +115,7 @@ DOMAIN.add(
         baseline.InterceptPursuit,
         "84x84 depth with the target's detection box, plus scalars (the paper's detection task)",
         target={"success_rate": 0.85},
+        images=True,
     )
 )
 DOMAIN.add(
@@ -124,6 +125,7 @@ DOMAIN.add(
         baseline.InterceptPursuit,
         "256x144 depth without detection, plus scalars (the paper's Model-1 setup)",
         exclude=_NO_DETECTOR,
+        images=True,
     )
 )
 DOMAIN.add(
@@ -143,6 +145,7 @@ DOMAIN.add(
         baseline.InterceptPursuit,
         "`depth` from a uniformly drawn initial heading (the paper's Model-8)",
         target={"success_rate": 0.85},
+        images=True,
     )
 )
 SUITE = DOMAIN.suite

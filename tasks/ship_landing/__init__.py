@@ -148,6 +148,7 @@ DOMAIN.add(
         Config(deck_axes=(1.0, 1.0, 1.0), free_flight=True, vision=True),
         baseline.VisionLandingPID,
         "the full task seen through a downward depth camera and the IMU: no relative fix",
+        images=True,
     )
 )
 SUITE = DOMAIN.suite
