@@ -1,24 +1,27 @@
 # ship_landing/full with TD3, no demonstrations: rocket/gimbal_3d's TD3 recipe on the 6-DoF
 # landing through the body-rate loop, airwake and gusts on. reward=potential at discount 1 with
-# a cost of 0.005 per 0.1 s step and graded crashes (a touchdown just outside the landing limits
-# gives back 0.75 of the crash's -1, so a landing a little too fast or sideways is worth more
-# than one far outside them); actions held 0.1 s, gamma 0.99 (a horizon of 100 steps, 10 s);
-# Gaussian noise 0.3 annealed to 0.05 over 250k frames; inputs normalised from random-action
-# statistics. An earlier TD3 run on reward=potential without graded crashes landed none in
-# 425k frames (it reached the deck too fast sideways); the free rocket needed 2M frames.
-# One seed (1073741824) so far, 2M frames in 51 min here: its evaluations rose to 40-55 % by
-# 1.2M frames and stayed there; its best policy lands 65 % (55-74 %) of the card's 100 episodes
-# (seed 7; PID 98 %, the DDPGfD card 69 %), crashing the rest. Not shipped: 90 % not reached.
+# a cost of 0.002 per 0.1 s step and graded crashes (a touchdown just outside the landing limits
+# gives back 0.75 of the crash's -1); actions held 0.1 s; Gaussian noise 0.3 annealed to 0.05
+# over 250k frames; inputs normalised from random-action statistics, the deck's spreads raised
+# to those of real landings (Domain.input_spreads). gamma 0.995: a horizon of 200 steps, 20 s,
+# past a sea state 6 wave period (12.4 s), where the PID waits 17 s on average for the deck.
+# With gamma 0.99 and 0.005 a step (10 s) waiting for the deck was worth less than a quick
+# touchdown that a graded crash makes cheap: that run (seed 1073741824, 2M frames, 51 min)
+# landed 65 % of the card's 100 episodes (seed 7), 95 % in calm seas and 5 % at sea state 6.
+# These settings, same seed: evaluations 65-85 % from 1.25M frames; its best policy (1.33M)
+# lands 77 % (68-84 %) of the card's episodes (PID 98 %, the DDPGfD card 69 %), still quickly
+# (5.3 s) and still crashing at sea states 5-6 (14 of 25). One seed; not shipped: 90 % not
+# reached.
 algorithm: ddpg
 env:
   task: ship_landing/full
   num_envs: 32
-  task_kwargs: {reward: potential, discount: 1.0, step_cost: 0.005, crash_grading: 0.75}
+  task_kwargs: {reward: potential, discount: 1.0, step_cost: 0.002, crash_grading: 0.75}
   environment_kwargs: {control_timestep: 0.1}
 collector:
   total_frames: 2000000
 loss:
-  gamma: 0.99
+  gamma: 0.995
   td3: true
 exploration:
   sigma: 0.3
