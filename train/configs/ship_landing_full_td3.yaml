@@ -8,10 +8,10 @@
 # With gamma 0.99 and 0.005 a step (10 s) waiting for the deck was worth less than a quick
 # touchdown that a graded crash makes cheap: that run (seed 1073741824, 2M frames, 51 min)
 # landed 65 % of the card's 100 episodes (seed 7), 95 % in calm seas and 5 % at sea state 6.
-# These settings, same seed: evaluations 65-85 % from 1.25M frames; its best policy (1.33M)
-# lands 77 % (68-84 %) of the card's episodes (PID 98 %, the DDPGfD card 69 %), still quickly
-# (5.3 s) and still crashing at sea states 5-6 (14 of 25). One seed; not shipped: 90 % not
-# reached.
+# These settings, same seed: evaluations 65-85 % from 1.25M frames (2M in 65 min, beside
+# other runs); its best policy (1.83M frames) lands 77 % (68-84 %) of the card's episodes
+# (PID 98 %, the DDPGfD card 69 %), still quickly (5.0 s) and crashing mostly at sea states
+# 5-6. One seed; not shipped: 90 % not reached.
 algorithm: ddpg
 env:
   task: ship_landing/full
