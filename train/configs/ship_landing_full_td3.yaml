@@ -5,9 +5,11 @@
 # over 250k frames; inputs normalised from random-action statistics, the deck's spreads raised
 # to those of real landings (Domain.input_spreads). gamma 0.995: a horizon of 200 steps, 20 s,
 # past a sea state 6 wave period (12.4 s), where the PID waits 17 s on average for the deck.
-# With gamma 0.99 and 0.005 a step (10 s) waiting for the deck was worth less than a quick
-# touchdown that a graded crash makes cheap: that run (seed 1073741824, 2M frames, 51 min)
-# landed 65 % of the card's 100 episodes (seed 7), 95 % in calm seas and 5 % at sea state 6.
+# With gamma 0.99 and 0.005 a step (10 s), waiting for the deck was worth less than a quick
+# touchdown that a graded crash makes cheap: a run with those (seed 1073741824, 2M frames, 51
+# min, before the deck's spreads were declared) landed 65 % of the card's 100 episodes (seed
+# 7), 95 % in calm seas and 5 % at sea state 6, and declaring the spreads alone left its
+# evaluations where they were (25-65 % at 0.6-1M frames).
 # These settings, same seed: evaluations 65-85 % from 1.25M frames (2M in 65 min, beside
 # other runs); its best policy (1.83M frames) lands 77 % (68-84 %) of the card's episodes
 # (PID 98 %, the DDPGfD card 69 %), still quickly (5.0 s) and crashing mostly at sea states
