@@ -15,7 +15,7 @@ import yaml
 
 from mjland import tasks
 from mjland.envs.gymnasium_env import gym_id
-from mjland.train import release
+from mjland.train import envs, release
 
 ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("generate", ROOT / "docs" / "generate.py")
@@ -62,7 +62,7 @@ def test_every_observation_key_is_documented_with_a_unit(domain, name):
 def test_a_task_declares_images_exactly_when_its_observations_hold_some(domain, name):
     env = tasks.load(domain, name, {"random": 0})
     try:
-        images = any(len(spec.shape) >= 2 for spec in env.observation_spec().values())
+        images = any(envs.is_image(spec) for spec in env.observation_spec().values())
     finally:
         env.close()
     assert tasks.variant(domain, name).images == images

@@ -132,7 +132,7 @@ def input_statistics(env: Env, seed: int) -> dict[str, tuple[list[float], list[f
     """
     specs = observation_specs(env.task)
     floors = tasks.input_spreads(*tasks.split_name(env.task))
-    keys = [key for key, spec in specs.items() if len(spec.shape) < 2]
+    keys = [key for key, spec in specs.items() if not is_image(spec)]
     statistics = {}
     with torch.random.fork_rng():
         torch.manual_seed(seed)

@@ -90,7 +90,7 @@ class WarpBatch:
         self._host: dict[str, tuple[Any, np.ndarray, np.ndarray]] = {}
         self._model_fields: dict[str, tuple[Any, np.ndarray, np.ndarray]] = {}
         self._disable = np.full(self.nsim, int(model.opt.disableflags), dtype=np.int64)
-        warnings = mujoco.MjData(model).warning.number.shape[0]
+        warnings = int(mujoco.mjtWarning.mjNWARNING)  # MjData.warning's length
         self.warning = np.zeros((self.nsim, warnings, 2), np.int64)
         self.status = np.zeros(self.nsim, dtype=np.int64)
         self._ncon = np.zeros(self.nsim, dtype=np.int64)
