@@ -5,12 +5,18 @@ worlds of the batched env) across episode ends, and keeps a digest of every step
 observations, reward, discount or done flags and outcome. A refactor that changes one bit of
 one step of one task fails here, naming the task, the rollout and the first step that differs.
 
-    python tests/test_golden.py --record    # rewrites tests/golden/rollouts.json
+    python tests/test_golden.py --record     # a change of behaviour: this CPU kind's record,
+                                             # the other kinds' removed (no longer true)
+    python tests/test_golden.py --add-kind   # the same behaviour on a CPU kind not yet recorded
 
-Digests are of the exact float bytes, so they hold for one mujoco version on one kind of CPU;
-under another mujoco version the test skips with a message. Rendered images (intercept) are
-digested apart from the rest, and compared only where the OpenGL renderer is the one they were
-recorded with.
+Digests are of the exact float bytes, so they hold for one mujoco version on one kind of CPU.
+numpy picks its float64 kernels (cos, sin, exp, sums) by the CPU's SIMD level at import, and
+the AVX-512 kernels (X86_V4) round differently from the AVX2 ones (X86_V3), so each level has
+its own record, tests/golden/<cpu_kind()>.json. On a CPU kind with no record, or under another
+mujoco version, the test skips with a message. Add a kind
+only from a commit that passes on a recorded kind, so that every record holds one behaviour.
+Rendered images (intercept) are digested apart from the rest, and compared only where the
+OpenGL renderer is the one they were recorded with.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import platform
 import sys
 from pathlib import Path
 from typing import Any
@@ -27,11 +34,12 @@ import numpy as np
 import pytest
 import torch
 from dm_env import specs
+from numpy.lib import introspect
 
 import mjland
 from mjland import policies
 
-GOLDEN = Path(__file__).resolve().parent / "golden" / "rollouts.json"
+GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
 _IMAGE_KEYS = ("depth", "rgb")
 _SHORT_STEPS = 700  # control steps of a 0.02 s task's rollout (baselines land within it)
 _LONG_STEPS = 24  # actions of a 1 s task's rollout (intercept: 100 physics steps each)
@@ -235,24 +243,46 @@ def _renderer_name() -> str:
         renderer.close()
 
 
-def record() -> None:
-    """Records every golden rollout into tests/golden/rollouts.json."""
+def cpu_kind() -> str:
+    """Returns the machine and the highest SIMD level numpy's float64 loops run at here, e.g.
+    "x86_64-X86_V3" (numpy.lib.introspect: the target each dispatched loop uses now)."""
+    targets = {
+        loop["current"].removeprefix("baseline(").removesuffix(")")
+        for loops in introspect.opt_func_info(signature="float64").values()
+        for loop in loops.values()
+    }
+    x86 = sorted(t for t in targets if t.startswith("X86_V"))  # X86_V2 < X86_V3 < X86_V4
+    if any(t.startswith("AVX512") for t in targets):
+        x86.append("X86_V4")
+    level = x86[-1] if x86 else "+".join(sorted(targets))  # ASIMD, VSX, ... elsewhere
+    return f"{platform.machine()}-{level}"
+
+
+def golden_path() -> Path:
+    """Returns this CPU kind's golden record."""
+    return GOLDEN_DIR / f"{cpu_kind()}.json"
+
+
+def record(keep_other_kinds: bool = False) -> None:
+    """Records every golden rollout into this CPU kind's tests/golden/<cpu>.json and, unless
+    `keep_other_kinds`, removes the other kinds' records (a new behaviour makes them stale)."""
     rollouts = {}
     for case_id, name, kind, seed, kwargs in _cases():
         print(case_id, file=sys.stderr)
         rollouts[case_id] = _run(kind, name, seed, kwargs)
-    GOLDEN.parent.mkdir(exist_ok=True)
+    GOLDEN_DIR.mkdir(exist_ok=True)
     payload = {
+        "cpu": cpu_kind(),
         "mujoco": mujoco.__version__,
         "numpy": np.__version__,
         "renderer": _renderer_name(),
         "rollouts": rollouts,
     }
-    GOLDEN.write_text(json.dumps(payload, indent=0, sort_keys=True) + "\n")
-
-
-def _golden() -> dict:
-    return json.loads(GOLDEN.read_text())
+    golden_path().write_text(json.dumps(payload, indent=0, sort_keys=True) + "\n")
+    for path in [] if keep_other_kinds else GOLDEN_DIR.glob("*.json"):
+        if path != golden_path():
+            path.unlink()
+            print(f"removed {path.name}: record it again on such a machine", file=sys.stderr)
 
 
 def _compare(recorded: dict, now: dict, case_id: str, images: bool) -> None:
@@ -270,7 +300,15 @@ CASES = _cases()
 
 @pytest.fixture(scope="module")
 def golden() -> dict:
-    payload = _golden()
+    path = golden_path()
+    if not path.exists():
+        recorded = ", ".join(sorted(p.stem for p in GOLDEN_DIR.glob("*.json")))
+        pytest.skip(
+            f"no golden rollouts for this CPU kind ({cpu_kind()}; recorded: {recorded}): "
+            "numpy's float64 kernels round by SIMD level. Record them (python "
+            "tests/test_golden.py --add-kind) from a commit that passes on a recorded kind"
+        )
+    payload = json.loads(path.read_text())
     if payload["mujoco"] != mujoco.__version__:
         pytest.skip(
             f"golden rollouts were recorded with mujoco {payload['mujoco']}, this is "
@@ -296,6 +334,7 @@ def test_rollout_matches_its_golden_record(golden, case_id, name, kind, seed, kw
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--record", action="store_true", help="rewrite the golden records")
-    if parser.parse_args().record:
-        record()
+    choice = parser.add_mutually_exclusive_group(required=True)
+    choice.add_argument("--record", action="store_true", help="a new behaviour: record it")
+    choice.add_argument("--add-kind", action="store_true", help="record this CPU kind too")
+    record(keep_other_kinds=parser.parse_args().add_kind)
