@@ -149,7 +149,7 @@ def network_specs(run: Run, action_size: int) -> tuple[dict, dict]:
         "head": "linear",
         "outputs": 1,
     }
-    if any(len(shape) >= 2 for _, shape, *_ in inputs):
+    if any(policies.is_image_shape(shape) for _, shape, *_ in inputs):
         actor["cnn"] = critic["cnn"] = cfg.cnn()
     return actor, critic
 

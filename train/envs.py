@@ -19,7 +19,7 @@ from torchrl.envs import (
     TransformedEnv,
 )
 
-from mjland import tasks
+from mjland import policies, tasks
 from mjland.envs.torchrl_env import make_torchrl
 from mjland.train.config import Env, RecipeError, Run
 
@@ -42,8 +42,8 @@ def observation_specs(task: str) -> dict[str, Any]:
 
 
 def is_image(spec: Any) -> bool:
-    """Returns whether an observation spec is an image: two or more axes per world."""
-    return len(spec.shape) >= 2
+    """Returns whether an observation spec is an image (policies.is_image_shape)."""
+    return policies.is_image_shape(spec.shape)
 
 
 def float_image_keys(task: str) -> list[str]:

@@ -34,6 +34,7 @@ from mjland.policies.networks import (
     NetworkPolicy,
     build_mlp,
     build_network,
+    is_image_shape,
 )
 
 BASELINE_NAMES = ("pid", "scripted")
@@ -220,6 +221,7 @@ __all__ = [
     "export",
     "build_mlp",
     "build_network",
+    "is_image_shape",
     "checkpoint_path",
     "load_checkpoint",
     "pack_state",

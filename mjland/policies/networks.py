@@ -56,6 +56,12 @@ def _conv_torso(shape: list[int], cnn: Mapping[str, Any], activation: str) -> tu
     return torso, int(width.shape[-1])
 
 
+def is_image_shape(shape: Sequence[int]) -> bool:
+    """Returns whether an input of this (per-world) shape is an image: two or more axes, which
+    a CNN torso reads; vectors feed the MLP flattened."""
+    return len(shape) >= 2
+
+
 def _input_scale(scale: Any, shape: Sequence[int]) -> float | tuple[float, ...]:
     """Returns an input's scale: one number, or one per element of a vector input."""
     if isinstance(scale, int | float):
@@ -99,7 +105,7 @@ class Network(torch.nn.Module):
         self.cnns = torch.nn.ModuleList()
         width = 0
         for _, shape, _ in self.inputs:
-            if len(shape) >= 2:
+            if is_image_shape(shape):
                 if not spec.get("cnn"):
                     raise PolicyError("an image input needs a 'cnn' section in the network")
                 torso, features = _conv_torso(shape, spec["cnn"], activation)
@@ -143,7 +149,7 @@ class Network(torch.nn.Module):
             if offset != 0.0:
                 x = x - (offset if isinstance(offset, float) else x.new_tensor(offset))
             x = x * (scale if isinstance(scale, float) else x.new_tensor(scale))
-            if len(shape) >= 2:
+            if is_image_shape(shape):
                 x = x.unsqueeze(1) if len(shape) == 2 else x.permute(0, 3, 1, 2)
                 parts.append(next(cnns)(x))
             else:
