@@ -193,6 +193,23 @@ def test_update_reruns_the_selected_cells_and_keeps_the_rest(small_suite, tmp_pa
     assert "cannot update a suite of episodes 2" in capsys.readouterr().err
 
 
+def test_a_merged_policy_takes_its_place_beside_its_tasks_cells(small_suite):
+    """Cells of a policy new to a suite (a newly shipped card's) go where a whole run puts
+    them, after the task's cells of each condition, not after every other task."""
+    whole = suite.load_suite(small_suite / "suite.json")
+    last = [c for c in whole["cells"] if c["task"] == "rocket/gimbal"][-1]  # a run's last policy
+    row = ("rocket/gimbal", last["policy"])
+    old = copy.deepcopy(whole)
+    old["cells"] = [c for c in whole["cells"] if (c["task"], c["policy"]) != row]
+    new = copy.deepcopy(whole)
+    new["cells"] = [c for c in whole["cells"] if (c["task"], c["policy"]) == row]
+    assert len(old["cells"]) > len(new["cells"]) > 1
+    merged = suite.merge(old, new)
+    assert [suite.cell_key(c) for c in merged["cells"]] == [
+        suite.cell_key(c) for c in whole["cells"]
+    ]
+
+
 def test_load_suite_rejects_other_files(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")

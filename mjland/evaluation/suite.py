@@ -312,17 +312,31 @@ def check_update(old: Mapping[str, Any], episodes: int, seed: int) -> None:
 
 def merge(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any]:
     """Returns suite `old` with each cell `new` evaluated in place of its namesake (same task,
-    policy and condition) and new cells after the rest: rerunning only what changed (a new
-    shipped policy) keeps one suite. Both must share episodes and seed (check_update); `new`
-    gives created, machine and versions, and wall_s is the two runs' together."""
+    policy and condition) and new cells added: rerunning only what changed (a new shipped
+    policy) keeps one suite. A new cell goes after the last of its task and condition (as a
+    whole run places it: `plan` lists the policies within each), else after the last of its
+    task, else at the end, so a merged policy's rows sit with its task's. Both must share
+    episodes and seed (check_update); `new` gives created, machine and versions, and wall_s
+    is the two runs' together."""
     check_update(old, new["episodes"], new["seed"])
     fresh = {cell_key(cell): cell for cell in new["cells"]}
     cells = [fresh.pop(cell_key(cell), cell) for cell in old["cells"]]
-    cells += [cell for cell in new["cells"] if cell_key(cell) in fresh]
+    for cell in (cell for cell in new["cells"] if cell_key(cell) in fresh):
+        cells.insert(_merge_place(cells, cell), cell)
     merged = {**old, **{k: new[k] for k in ("created", "machine", "versions") if k in new}}
     merged["cells"] = cells
     merged["wall_s"] = float(old.get("wall_s", 0.0)) + float(new.get("wall_s", 0.0))
     return merged
+
+
+def _merge_place(cells: Sequence[Mapping[str, Any]], cell: Mapping[str, Any]) -> int:
+    """Returns where merge inserts a new cell: after the last cell of its task and condition,
+    else of its task, else at the end."""
+    for same in (("task", "condition"), ("task",)):
+        places = [i for i, c in enumerate(cells) if all(c[k] == cell[k] for k in same)]
+        if places:
+            return places[-1] + 1
+    return len(cells)
 
 
 def load_suite(path: str | os.PathLike) -> dict[str, Any]:
