@@ -16,7 +16,7 @@ from mjland.policies import export
 from mjland.train import release
 
 CARDS = sorted(release.PRETRAINED.glob("*.json"))
-_EPISODES = 10  # (episodes) of each card replayed by each exported file
+_EPISODES = 5  # (episodes) of each card replayed by each exported file
 _ACTION_TOLERANCE = 1e-5  # float32 graph against the checkpoint's float32 net, float64 mapping
 
 

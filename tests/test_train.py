@@ -861,7 +861,7 @@ def test_a_killed_ray_worker_fails_training_with_a_clear_message(local_ray, two_
     assert time.monotonic() - started < 60.0
 
 
-def test_a_run_whose_ray_worker_died_fails_in_bounded_time_and_resumes(
+def test_a_run_whose_ray_worker_died_fails_in_bounded_time_and_resumes_to_a_policy(
     local_ray, tmp_path, capsys, monkeypatch
 ):
     original = collect.batches
@@ -884,25 +884,11 @@ def test_a_run_whose_ray_worker_died_fails_in_bounded_time_and_resumes(
     _, saved = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
     assert 128 <= saved["frames"] < 384  # batches in flight may land after the kill
     monkeypatch.setattr(collect, "batches", original)
-    assert cli.main(["train", "--resume", str(run_dir)]) == 0
+    assert cli.main(["train", "--resume", str(run_dir)]) == 0  # on the Ray backend again
     _, finished = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
     _, buffer = policies.load_checkpoint(run_dir / "buffer.safetensors")
     assert finished["frames"] == buffer["length"] == 384
-
-
-def test_training_with_the_ray_backend_writes_an_evaluable_policy(local_ray, tmp_path, capsys):
-    run_dir = tmp_path / "run"
-    argv = [
-        "train",
-        "rocket_discrete_dqn",
-        *_tiny("rocket_discrete_dqn"),
-        "collector.backend=ray",
-        "collector.num_workers=2",
-        "--out",
-        str(run_dir),
-    ]
-    assert cli.main(argv) == 0
-    capsys.readouterr()
+    assert finished["recipe"]["collector"]["backend"] == "ray"
     policy = policies.resolve(str(run_dir / "policy.safetensors"), "rocket/discrete")
     assert int(policy({"rocket": np.zeros(6), "pad": np.zeros(2)})) in range(4)
 
