@@ -13,10 +13,10 @@ Digests are of the exact float bytes, so they hold for one mujoco version on one
 numpy picks its float64 kernels (cos, sin, exp, sums) by the CPU's SIMD level at import, and
 the AVX-512 kernels (X86_V4) round differently from the AVX2 ones (X86_V3), so each level has
 its own record, tests/golden/<cpu_kind()>.json. On a CPU kind with no record, or under another
-mujoco version, the test skips with a message. Add a kind
-only from a commit that passes on a recorded kind, so that every record holds one behaviour.
-Rendered images (intercept) are digested apart from the rest, and compared only where the
-OpenGL renderer is the one they were recorded with.
+mujoco version, the test skips with a message. Add a kind only from a commit that passes on a
+recorded kind, so that every record holds one behaviour. Rendered images (intercept) are
+digested apart from the rest, and compared only where the OpenGL renderer is the one they were
+recorded with.
 """
 
 from __future__ import annotations
