@@ -36,8 +36,10 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
+# Two processes (pytest-xdist), one per core; each test file runs whole in one of them, so a
+# file's module-scoped set-ups (a Ray cluster, trained runs, GL contexts) are made once.
 test: lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 # The documentation site, into site/; warnings (broken links and references) are errors.
 docs: $(STAMP)
