@@ -11,10 +11,15 @@ stepping 256 worlds without TorchRL, mjland.envs.batch.BatchedEnv at N = 1, 16, 
 and physics steps/s) and DMControlWrapper's frames/s, with the ratios the batched env is
 judged by: physics steps/s over the raw loop's, frames/s over DMControlWrapper's.
 
-Part 3 prints the throughput targets, each with its ratio (>= 1 meets it): one world
+Part 3, the intercept tasks (one action is a second of flight: 100 physics steps, each with
+the pursuer's rotor controller in the task logic): actions/s of the batched env at N = 64,
+rendering included for depth, beside mujoco.batch stepping the same worlds without the logic.
+
+Part 4 prints the throughput targets, each with its ratio (>= 1 meets it): one world
 through dm_env and Gymnasium at >= 10k steps/s on ship_landing/vertical and rocket/discrete,
-the batched env at N = 256 at >= 0.8x mujoco.batch's frames/s, and frames/s that grow from
-N = 64 to N = 256.
+the batched env at N = 256 at >= 0.8x mujoco.batch's frames/s, frames/s that grow from
+N = 64 to N = 256, and the intercept tasks at N = 64 at >= 1,000 actions/s (state) and
+>= 300 (depth).
 
 Everything is measured in this one run (these machines are noisy: compare ratios).
 
@@ -53,6 +58,8 @@ TASKS = (
     ("rocket", "discrete"),
     ("rocket", "gimbal"),
 )
+INTERCEPT_WORLDS = 64
+INTERCEPT_TARGETS = {"intercept/state": 1_000, "intercept/depth": 300}  # (actions/s) at N = 64
 
 
 def _rate(step, seconds: float, warmup: int = 50, block: int = 100) -> float:
@@ -151,7 +158,9 @@ def batched_env_loop(domain: str, task: str, num_worlds: int, seconds: float) ->
     return _batched_rate(BatchedEnv(domain, task, num_worlds, seed=0), num_worlds, seconds / 2)
 
 
-def _batched_rate(env: BatchedEnv, num_worlds: int, seconds: float) -> float:
+def _batched_rate(env: BatchedEnv, num_worlds: int, seconds: float, slow: bool = False) -> float:
+    """Returns frames/s of `env` holding one random action; `slow` (Warp, or a second of flight
+    per action) measures in short blocks."""
     state = {"tensordict": env.reset()}
     action = env.action_spec.rand()
 
@@ -159,11 +168,13 @@ def _batched_rate(env: BatchedEnv, num_worlds: int, seconds: float) -> float:
         state["tensordict"]["action"] = action
         _, state["tensordict"] = env.step_and_maybe_reset(state["tensordict"])
 
-    slow = env.core.backend == "warp"
+    slow = slow or env.core.backend == "warp"
     return num_worlds * _rate(step, seconds, warmup=3 if slow else 50, block=1 if slow else 100)
 
 
 def batched_part(seconds: float, results: dict, selected: list) -> None:
+    if not selected:
+        return
     print()
     print(f"{'task':24} {'loop':22} {'frames/s':>10} {'physics/s':>10} {'x raw':>7} {'x dmc':>7}")
     for domain, task in selected:
@@ -190,6 +201,25 @@ def batched_part(seconds: float, results: dict, selected: list) -> None:
         results[f"{domain}/{task}"].update(dict(rows))
 
 
+def intercept_part(seconds: float, results: dict, selected: list) -> None:
+    if not selected:
+        return
+    print()
+    print(f"{'task':24} {'loop':26} {'actions/s':>10} {'x engine':>9}")
+    n = INTERCEPT_WORLDS
+    for name in selected:
+        domain, task = name.split("/")
+        env = BatchedEnv(domain, task, n, seed=0)
+        try:
+            engine = batch_raw_loop(domain, task, n, seconds) / env.core.substeps
+            actions = _batched_rate(env, n, seconds, slow=True)
+        finally:
+            env.close()
+        print(f"{name:24} {f'mujoco.batch N={n}':26} {engine:10.0f} {1.0:9.2f}")
+        print(f"{'':24} {f'BatchedEnv N={n}':26} {actions:10.0f} {actions / engine:9.2f}")
+        results[name] = {"intercept": actions}
+
+
 def print_targets(results: dict) -> None:
     """Prints each throughput target with its ratio (>= 1 meets it), from this run's figures."""
     print()
@@ -211,6 +241,11 @@ def print_targets(results: dict) -> None:
         )
         growth = figures["BatchedEnv N=256"] / figures["BatchedEnv N=64"]
         rows.append((f"{name} BatchedEnv frames/s grow from N=64 to N=256 (x)", growth, growth))
+    for name, target in INTERCEPT_TARGETS.items():
+        rate = results.get(name, {}).get("intercept")
+        if rate is not None:
+            label = f"{name} BatchedEnv N={INTERCEPT_WORLDS} >= {target} actions/s"
+            rows.append((label, rate, rate / target))
     for label, measured, ratio in rows:
         mark = "" if ratio >= 1.0 else "  (not met)"
         print(f"{label:70} {measured:10.2f} {ratio:7.2f}{mark}")
@@ -266,9 +301,11 @@ def main() -> None:
     parser.add_argument("--num-envs", default="1024,4096,16384", help="--backend warp: worlds")
     parser.add_argument("--device", default=None, help="--backend warp: Warp's device")
     args = parser.parse_args()
-    selected = TASKS
+    selected, intercept = list(TASKS), list(INTERCEPT_TARGETS)
     if args.tasks:
-        selected = [tuple(name.split("/")) for name in args.tasks.split(",")]
+        names = args.tasks.split(",")
+        selected = [tuple(n.split("/")) for n in names if n not in INTERCEPT_TARGETS]
+        intercept = [n for n in names if n in INTERCEPT_TARGETS]
     if args.backend == "warp":
         sizes = [int(n) for n in args.num_envs.split(",")]
         warp_part(selected, sizes, args.seconds, args.device)
@@ -283,8 +320,10 @@ def main() -> None:
             rate = loop(domain, task, args.seconds)
             results[f"{domain}/{task}"][name] = rate
             print(f"{'':24} {name:10} {rate:10.0f} {rate / raw:7.3f}")
-    print("steps are control steps (2 physics steps of 0.01 s each)")
+    if selected:
+        print("steps are control steps (2 physics steps of 0.01 s each)")
     batched_part(args.seconds, results, selected)
+    intercept_part(args.seconds, results, intercept)
     print_targets(results)
 
 
