@@ -16,7 +16,7 @@ import torch
 import yaml
 from tensordict import TensorDict
 
-from mjland import cli, policies, tasks
+from mjland import cli, evaluation, policies, tasks
 from mjland.train import checkpoints, collect, config, ddpg, dqn, envs, loop, ppo, replay, run
 from mjland.train.config import RecipeError, Run, TrainingError
 
@@ -182,6 +182,41 @@ def test_recipe_trains_on_a_tiny_budget_and_its_policy_evaluates(recipe, tmp_pat
     status = cli.main(["eval", task, "--policy", policy, "--episodes", "1", "--seed", "3"])
     assert status == 0
     assert "success rate" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "recipe",
+    [
+        "ship_landing_vertical_ddpg",  # TD3
+        "ship_landing_vertical_ddpgfd",  # demonstrations, stacked as the env stacks
+        "rocket_discrete_dqn",
+        "rocket_discrete_dqfd",
+        "rocket_gimbal_sac",
+        "rocket_gimbal_ppo",
+    ],
+)
+def test_a_recipe_trains_on_a_frame_stack_and_its_checkpoint_stacks_too(recipe, tmp_path, capsys):
+    frames = 3
+    run_dir = tmp_path / "run"
+    argv = ["train", recipe, *_tiny(recipe), f"env.frame_stack={frames}", "--out", str(run_dir)]
+    assert cli.main(argv) == 0, capsys.readouterr().out
+    capsys.readouterr()
+    policy = policies.CheckpointPolicy(run_dir / "policy.safetensors")
+    assert policy.frame_stack == frames
+    task = policy.metadata["task"]
+    widths = {key: shape for key, shape, _ in policy.network.inputs}
+    for key, spec in envs.observation_specs(task).items():
+        assert widths[key] == [frames * spec.shape[0]], key
+    report = evaluation.evaluate(task, str(run_dir / "policy.safetensors"), episodes=2, seed=3)
+    batched = evaluation.evaluate_batched(task, policy, episodes=2, seed=3)
+    assert report["per_episode"] == batched["per_episode"]
+    if recipe == "ship_landing_vertical_ddpg":  # an exported file stacks the same way
+        pytest.importorskip("onnxruntime", reason="pip install 'mjland[export]'")
+        info = policies.export.export(run_dir / "policy.safetensors", tmp_path / "policy.onnx")
+        assert info["frame_stack"] == frames
+        exported = evaluation.evaluate(task, str(tmp_path / "policy.onnx"), episodes=2, seed=3)
+        reasons = [row["reason"] for row in report["per_episode"]]
+        assert [row["reason"] for row in exported["per_episode"]] == reasons
 
 
 def test_ddpg_with_gaussian_noise_and_prioritized_replay_trains(tmp_path, capsys):

@@ -74,6 +74,8 @@ def policy_metadata(run: Run, network_spec: Mapping[str, Any], action: Mapping[s
     timestep = run.training_timestep()
     if timestep is not None:
         section["control_timestep"] = timestep
+    if run.cfg.env.frame_stack > 1:
+        section["frame_stack"] = run.cfg.env.frame_stack
     return section
 
 

@@ -118,6 +118,11 @@ class Env:
     reward_scale: float = doc(
         1.0, "factor on the rewards learned from (logs keep the task's)", above=0
     )
+    frame_stack: int = doc(
+        1,
+        "observations each vector input holds, oldest first (TorchRL's CatFrames); 1: the last",
+        low=1,
+    )
 
 
 @dataclasses.dataclass

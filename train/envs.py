@@ -10,6 +10,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 from torchrl.envs import (
+    CatFrames,
     Compose,
     DoubleToFloat,
     InitTracker,
@@ -55,10 +56,16 @@ def float_image_keys(task: str) -> list[str]:
     ]
 
 
+def vector_keys(task: str) -> list[str]:
+    """Returns the task's vector observation keys: those a frame stack (env.frame_stack) holds."""
+    return [name for name, spec in observation_specs(task).items() if not is_image(spec)]
+
+
 def network_inputs(
     task: str,
     scales: Mapping[str, Any] | str | None = None,
     statistics: Mapping[str, tuple[list[float], list[float]]] | None = None,
+    frame_stack: int = 1,
 ) -> list[list[Any]]:
     """Returns [[key, shape, scale], ...] (or [key, shape, scale, offset]) for a Network.
 
@@ -67,9 +74,14 @@ def network_inputs(
     network at order one. `scales="auto"` takes every vector input's (mean, standard
     deviation) from `statistics` (input_statistics) instead: the network then feeds
     (x - mean) / std. Either way the factors are part of the network spec, so the shipped
-    policy applies the same ones.
+    policy applies the same ones. With `frame_stack` k > 1 a vector input of d elements is k
+    observations side by side (k * d elements, a factor list repeated k times), as the
+    training env's CatFrames gives them.
     """
-    specs = observation_specs(task)
+    specs = {
+        key: _StackedSpec(spec, frame_stack) if not is_image(spec) else spec
+        for key, spec in observation_specs(task).items()
+    }
     if scales == "auto":
         return [_normalised(key, spec, (statistics or {}).get(key)) for key, spec in specs.items()]
     unknown = sorted(set(scales or {}) - set(specs))
@@ -83,18 +95,26 @@ def network_inputs(
         scale = _image_scale(spec)
         scale = (scales or {}).get(key, scale)
         if isinstance(scale, list):
-            if len(spec.shape) != 1 or len(scale) != spec.shape[0]:
+            if len(spec.shape) != 1 or len(scale) != spec.observed:
                 raise RecipeError(
                     f"network.input_scales.{key} has {len(scale)} factors; {key} has shape "
-                    f"{list(spec.shape)} (give one number, or one per element of a vector)"
+                    f"[{spec.observed}] (give one number, or one per element of a vector)"
                 )
-            scale = [float(v) for v in scale]
+            scale = [float(v) for v in scale] * frame_stack
         elif isinstance(scale, int | float) and not isinstance(scale, bool):
             scale = float(scale)
         else:
             raise RecipeError(f"network.input_scales.{key} must be a number or a list of them")
         inputs.append([key, list(spec.shape), scale])
     return inputs
+
+
+class _StackedSpec:
+    """A vector observation's spec as a network reads it: `frames` observations side by side."""
+
+    def __init__(self, spec: Any, frames: int) -> None:
+        self.observed = int(spec.shape[0])  # every task's vector observations are 1-D
+        self.shape = (self.observed * frames,)
 
 
 def _image_scale(spec: Any) -> float:
@@ -113,11 +133,13 @@ def _normalised(key: str, spec: Any, stats: tuple[list[float], list[float]] | No
 def run_inputs(run: Run, scales: Mapping[str, Any] | str) -> list[list[Any]]:
     """Returns a run's network inputs: `scales="auto"` measures the statistics once, and a
     resumed run keeps the ones its checkpoint was trained with."""
+    frames = run.cfg.env.frame_stack
     if scales != "auto":
-        return network_inputs(run.task, scales)
+        return network_inputs(run.task, scales, frame_stack=frames)
     if run.resumed:
         return run.resumed["metadata"]["policy"]["network"]["inputs"]
-    return network_inputs(run.task, "auto", input_statistics(run.cfg.env, run.cfg.seed))
+    statistics = input_statistics(run.cfg.env, run.cfg.seed)
+    return network_inputs(run.task, "auto", statistics, frame_stack=frames)
 
 
 def input_statistics(env: Env, seed: int) -> dict[str, tuple[list[float], list[float]]]:
@@ -143,8 +165,9 @@ def input_statistics(env: Env, seed: int) -> dict[str, tuple[list[float], list[f
                 transformed = TransformedEnv(base, norm, auto_unwrap=False)
                 norm.init_stats(num_iter=_STATISTICS_STEPS, reduce_dim=(0, 1), cat_dim=1)
                 std = torch.clamp(norm.scale.reshape(-1), min=_MIN_SPREAD)
-                if key in floors:
-                    std = torch.maximum(std, torch.tensor(floors[key], dtype=std.dtype))
+                if key in floors:  # per element of one observation: repeated over a stack
+                    floor = torch.tensor(floors[key], dtype=std.dtype).reshape(-1)
+                    std = torch.maximum(std, floor.repeat(std.numel() // floor.numel()))
                 statistics[key] = (norm.loc.reshape(-1).tolist(), std.tolist())
                 transformed.close(raise_if_closed=False)
         finally:
@@ -172,8 +195,10 @@ def make_env(env: Env, seed: int, device: str = "cpu") -> TransformedEnv:
     """Returns the training env of a recipe's env section: world i seeded `seed + i`.
 
     The batched env, with float64 keys cast to float32, an InitTracker (OU noise resets on
-    it), a RewardSum (episode returns for the logs) and, when env.reward_scale is not 1, the
-    rewards scaled for learning.
+    it), a RewardSum (episode returns for the logs), when env.frame_stack is k > 1 TorchRL's
+    CatFrames over the vector observations (each the last k side by side, oldest first; a new
+    episode's first one repeated), and, when env.reward_scale is not 1, the rewards scaled for
+    learning.
     """
     domain, task = tasks.split_name(env.task)
     base = make_torchrl(
@@ -186,6 +211,10 @@ def make_env(env: Env, seed: int, device: str = "cpu") -> TransformedEnv:
         device=device,
     )
     transforms = [DoubleToFloat(), InitTracker(), RewardSum()]  # RewardSum: the task's returns
+    if env.frame_stack > 1:
+        transforms.append(
+            CatFrames(N=env.frame_stack, dim=-1, in_keys=vector_keys(env.task), padding="same")
+        )
     if env.reward_scale != 1.0:
         transforms.append(RewardScaling(loc=0.0, scale=env.reward_scale))
     return TransformedEnv(base, Compose(*transforms))
@@ -206,7 +235,8 @@ def record_baseline(
 
     Episode i runs the dm_control env of the recipe (task kwargs and control step) with
     random = seed + 2**29 + i; float64 observations are cast to float32 as in the training
-    env; `encode` turns the episode's actions into the env's action tensor (one-hot, or float).
+    env, and stacked as its CatFrames stacks them (env.frame_stack); `encode` turns the
+    episode's actions into the env's action tensor (one-hot, or float).
     """
     domain, name = tasks.split_name(run.task)
     env_cfg = run.cfg.env
@@ -234,28 +264,50 @@ def record_baseline(
             rows["end"].append((next_step.last(), terminated))
             time_step = next_step
         env.close()
-        recorded.append(_episode(rows, keys, encode))
+        stacks = {key: env_cfg.frame_stack for key in vector_keys(run.task) if key in keys}
+        recorded.append(_episode(rows, keys, encode, stacks))
     return recorded
 
 
+def stacked_frames(values: np.ndarray, frames: int) -> np.ndarray:
+    """Returns an episode's observations (T, d) as a frame stack sees them (T, frames * d): row t
+    holds rows t - frames + 1 ... t side by side, the first row standing in for those before
+    it (CatFrames' padding="same")."""
+    if frames == 1:
+        return values
+    padded = np.concatenate([np.repeat(values[:1], frames - 1, axis=0), values])
+    steps = len(values)
+    return np.concatenate([padded[i : i + steps] for i in range(frames)], axis=-1)
+
+
 def _episode(
-    rows: Mapping[str, list[Any]], keys: list[str], encode: Callable[[list[Any]], torch.Tensor]
+    rows: Mapping[str, list[Any]],
+    keys: list[str],
+    encode: Callable[[list[Any]], torch.Tensor],
+    stacks: Mapping[str, int] | None = None,
 ) -> TensorDict:
-    """Returns one recorded episode as a TensorDict [steps] in the replay buffer's layout."""
+    """Returns one recorded episode as a TensorDict [steps] in the replay buffer's layout;
+    `stacks` gives the frames each stacked key holds."""
     steps = len(rows["action"])
 
-    def stack(observations: list[Any], key: str) -> torch.Tensor:
-        values = np.stack([o[key] for o in observations])  # float64 -> float32, as the env's
-        return torch.as_tensor(values, dtype=torch.float32 if values.dtype == np.float64 else None)
+    def stack(key: str) -> tuple[torch.Tensor, torch.Tensor]:
+        # the episode's observations, then its last next one: (steps + 1, ...)
+        values = np.stack([o[key] for o in rows["obs"]] + [rows["next"][-1][key]])
+        values = stacked_frames(values, (stacks or {}).get(key, 1))
+        tensor = torch.as_tensor(  # float64 -> float32, as the env's
+            values, dtype=torch.float32 if values.dtype == np.float64 else None
+        )
+        return tensor[:-1], tensor[1:]
 
     ends = torch.tensor(rows["end"], dtype=torch.bool)
+    observed = {key: stack(key) for key in keys}
     return TensorDict(
         {
-            **{key: stack(rows["obs"], key) for key in keys},
+            **{key: now for key, (now, _) in observed.items()},
             "action": encode(rows["action"]),
             "demo": torch.ones(steps, 1, dtype=torch.bool),
             "next": {
-                **{key: stack(rows["next"], key) for key in keys},
+                **{key: after for key, (_, after) in observed.items()},
                 "reward": torch.tensor(rows["reward"], dtype=torch.float32)[:, None],
                 "done": ends[:, :1],
                 "terminated": ends[:, 1:],

@@ -251,7 +251,12 @@ class _Trainer:
         network = copy.deepcopy(self.learner.network).cpu().eval()
         keys = [entry[0] for entry in self.learner.network_spec["inputs"]]
         return policies.NetworkPolicy(
-            network, keys, self.learner.action, "network", self.run.training_timestep()
+            network,
+            keys,
+            self.learner.action,
+            "network",
+            self.run.training_timestep(),
+            self.run.cfg.env.frame_stack,
         )
 
     def evaluate(self, frames: int) -> dict[str, Any]:

@@ -91,6 +91,7 @@ def metadata(policy: CheckpointPolicy, task: str, source: str | os.PathLike) -> 
             }
         )
         start += size
+    stack = {"frame_stack": policy.frame_stack} if policy.frame_stack > 1 else {}
     action = dict(policy.action)
     if action["kind"] == "discrete":
         action.update(values=int(policy.network.spec["outputs"]), dtype="int64")
@@ -108,6 +109,7 @@ def metadata(policy: CheckpointPolicy, task: str, source: str | os.PathLike) -> 
             "file": Path(source).name,
             "tensors_sha256": read_checksum(source),
         },
+        **stack,
     }
 
 
@@ -238,6 +240,7 @@ class ExportedPolicy(NetworkPolicy):
             info["action"],
             str(path),
             info.get("control_timestep"),
+            info.get("frame_stack", 1),
         )
 
     def _declared(self) -> tuple[list[tuple[str, list[int]]], int]:

@@ -7,6 +7,7 @@ weights belong to (MLP, dueling head, CNN torsos fused with scalars), so mjland.
 
 from __future__ import annotations
 
+import collections
 import os
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -188,7 +189,9 @@ class NetworkPolicy:
 
     The network takes the observation's `keys` one tensor each, in its spec's order. action =
     {"kind": "discrete"} (argmax) or {"kind": "continuous", "low", "high"} (the network's
-    output squashed by tanh into [low, high]).
+    output squashed by tanh into [low, high]). A network trained on a frame stack of k
+    (`frame_stack`: TorchRL's CatFrames in the training env) reads each vector input as its
+    last k observations side by side, oldest first; the policy keeps them (`stack`).
     """
 
     def __init__(
@@ -198,10 +201,15 @@ class NetworkPolicy:
         action: Mapping[str, Any],
         name: str = "network",
         control_timestep: float | None = None,
+        frame_stack: int = 1,
     ) -> None:
         self._network, self._keys, self._action, self.name = network, list(keys), action, name
         self.control_timestep = control_timestep
+        self.frame_stack = int(frame_stack)
+        if self.frame_stack < 1:
+            raise PolicyError(f"{name}: frame_stack must be >= 1, got {frame_stack}")
         self._hold, self._calls, self._last = 1, 0, None
+        self._frames: dict[str, collections.deque] | None = None
 
     def reset(self, env: Any, seed: int | None) -> None:
         """Starts an episode; a policy trained at a longer control step holds each action.
@@ -210,7 +218,7 @@ class NetworkPolicy:
         repeats its action in between: the same physics as the training env, which ran k times
         the physics steps per action (k must be a whole number).
         """
-        self._calls, self._last = 0, None
+        self._calls, self._last, self._frames = 0, None, None
         self._hold = 1
         source = env if hasattr(env, "control_timestep") else env.unwrapped.dm_env  # Gymnasium
         self._check_specs(source)
@@ -255,10 +263,14 @@ class NetworkPolicy:
             return
         inputs, outputs = declared
         for key, shape in inputs:
-            if list(observed[key].shape) != list(shape):
+            seen = list(observed[key].shape)
+            if self.frame_stack > 1 and not is_image_shape(shape):
+                seen = [int(np.prod(seen)) * self.frame_stack]
+            if seen != list(shape):
                 raise PolicyError(
                     f"{self.name} reads {key!r} of shape {list(shape)}, this task observes "
                     f"{list(observed[key].shape)}"
+                    + (f" ({self.frame_stack} of them stacked)" if self.frame_stack > 1 else "")
                 )
         spec = env.action_spec()
         discrete = self._action["kind"] == "discrete"
@@ -283,11 +295,36 @@ class NetworkPolicy:
             self._calls += 1
             return self._last
         self._calls += 1
-        self._last = self.act(observation)
+        self._last = self.act(self.stack(observation))
         return self._last
 
+    def stack(self, observation: Mapping[str, np.ndarray]) -> Mapping[str, np.ndarray]:
+        """Returns the observation the network reads at this decision: with a frame stack of
+        k, each vector input's last k observations side by side, oldest first, the episode's
+        first standing in for those before it (CatFrames' padding="same"). Each call is one
+        decision of the episode `reset` started."""
+        k = self.frame_stack
+        if k == 1:
+            return observation
+        if self._frames is None:
+            declared = self._declared()
+            if declared is None:
+                raise PolicyError(
+                    f"{self.name}: a frame stack needs a network that declares its inputs"
+                )
+            stacked = [key for key, shape in declared[0] if not is_image_shape(shape)]
+            first = {key: np.array(observation[key]) for key in stacked}
+            self._frames = {key: collections.deque([v] * k, maxlen=k) for key, v in first.items()}
+        else:
+            for key, frames in self._frames.items():
+                frames.append(np.array(observation[key]))
+        out = dict(observation)
+        out.update({key: np.concatenate(frames) for key, frames in self._frames.items()})
+        return out
+
     def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
-        """Returns the greedy action for one observation (no holding)."""
+        """Returns the greedy action for one observation as the network reads it (no holding,
+        no frame stack: `stack` makes that observation)."""
         values = self.values(observation)
         if self._action["kind"] == "discrete":
             return np.array(int(np.argmax(values)))
@@ -302,7 +339,8 @@ class CheckpointPolicy(NetworkPolicy):
     {"kind": "continuous", "low": [...], "high": [...]} or {"kind": "discrete"}}; tensors
     "policy.<parameter>" hold the network's weights. An optional "control_timestep" (s) is the
     step the network was trained at: on an env with a shorter control step it holds each
-    action (NetworkPolicy.reset).
+    action (NetworkPolicy.reset); an optional "frame_stack" (k > 1) the observations each
+    vector input holds (NetworkPolicy.stack).
     """
 
     def __init__(self, path: str | os.PathLike, task: str | None = None) -> None:
@@ -324,7 +362,14 @@ class CheckpointPolicy(NetworkPolicy):
         except (KeyError, TypeError, ValueError, RuntimeError, AttributeError, IndexError) as error:
             raise PolicyError(f"corrupt checkpoint {path}: bad policy section ({error})") from None
         network.eval()
-        super().__init__(network, keys, spec["action"], str(path), spec.get("control_timestep"))
+        super().__init__(
+            network,
+            keys,
+            spec["action"],
+            str(path),
+            spec.get("control_timestep"),
+            spec.get("frame_stack", 1),
+        )
 
 
 def _check_action(action: Any, outputs: int) -> None:

@@ -1,0 +1,90 @@
+"""Frame stacks (env.frame_stack): the policy stacks what the training env's CatFrames stacked."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from mjland import policies, tasks
+from mjland.train import envs
+from mjland.train.config import Env
+
+_FRAMES = 3
+_SEED = 40
+
+
+def _policy(task: str, frames: int) -> policies.NetworkPolicy:
+    inputs = envs.network_inputs(task, None, frame_stack=frames)
+    network = policies.build_network({"inputs": inputs, "hidden": [8], "outputs": 4})
+    keys = [entry[0] for entry in inputs]
+    action = {"kind": "continuous", "low": [-1.0] * 4, "high": [1.0] * 4}
+    return policies.NetworkPolicy(network, keys, action, frame_stack=frames)
+
+
+def test_the_policy_stacks_what_the_training_envs_catframes_stacked_across_episodes():
+    """World 0 of the training env (seeded S) and the dm_control env seeded S take the same
+    actions over three short episodes: the policy's stacked observations are the env's."""
+    task, steps = "ship_landing/full", 30
+    cfg = Env(task=task, num_envs=2, frame_stack=_FRAMES, environment_kwargs={"time_limit": 0.2})
+    train_env = envs.make_env(cfg, _SEED)
+    random = np.random.RandomState(0)
+    actions = random.uniform(-0.3, 0.3, size=(steps, 2, 4)).astype(np.float32)  # as sent
+    stacked = []
+    tensordict = train_env.reset()
+    for t in range(steps):
+        tensordict["action"] = torch.as_tensor(actions[t], dtype=torch.float32)
+        out, tensordict = train_env.step_and_maybe_reset(tensordict)
+        stacked.append((out[0].select(*envs.vector_keys(task)), bool(out["next", "done"][0])))
+    train_env.close()
+
+    env = tasks.load("ship_landing", "full", {"random": _SEED}, {"time_limit": 0.2})
+    policy = _policy(task, _FRAMES)
+    time_step, episodes = env.reset(), 1
+    policy.reset(env, _SEED)
+    for t, (expected, done) in enumerate(stacked):
+        ours = policy.stack(time_step.observation)
+        for key in envs.vector_keys(task):
+            mine = torch.as_tensor(np.asarray(ours[key], dtype=np.float32))
+            assert mine.shape == (_FRAMES * time_step.observation[key].shape[0],), key
+            assert torch.equal(mine, expected[key]), (t, key)
+        time_step = env.step(actions[t, 0])
+        assert time_step.last() == done, t
+        if done:
+            time_step, episodes = env.reset(), episodes + 1
+            policy.reset(env, _SEED)
+    assert episodes >= 3
+
+
+def test_the_first_observation_of_an_episode_fills_the_stack():
+    policy = _policy("ship_landing/full", 2)
+    env = tasks.load("ship_landing", "full", {"random": 1})
+    time_step = env.reset()
+    policy.reset(env, 1)
+    first = policy.stack(time_step.observation)["attitude"]
+    assert np.array_equal(first, np.tile(time_step.observation["attitude"], 2))
+    second = env.step(np.zeros(4)).observation
+    now = policy.stack(second)["attitude"]
+    assert np.array_equal(
+        now, np.concatenate([time_step.observation["attitude"], second["attitude"]])
+    )
+
+
+def test_demonstrations_are_stacked_as_the_env_stacks_them():
+    values = np.arange(8.0).reshape(4, 2)
+    stacked = envs.stacked_frames(values, 3)
+    assert stacked.shape == (4, 6)
+    np.testing.assert_array_equal(stacked[0], [0, 1, 0, 1, 0, 1])
+    np.testing.assert_array_equal(stacked[3], [2, 3, 4, 5, 6, 7])
+    assert envs.stacked_frames(values, 1) is values
+
+
+def test_a_policy_of_stacked_frames_refuses_an_env_of_other_shapes():
+    policy = _policy("ship_landing/full", _FRAMES)
+    other = policies.NetworkPolicy(
+        policy.network, list(envs.vector_keys("ship_landing/full")), policy.action, frame_stack=2
+    )
+    env = tasks.load("ship_landing", "full", {"random": 1})
+    policy.reset(env, 1)  # its own stack: accepted
+    with pytest.raises(policies.PolicyError, match="2 of them stacked"):
+        other.reset(env, 1)
