@@ -35,6 +35,9 @@ def make_collector(
     """
     cfg = run.cfg.collector
     frames_per_batch = cfg.frames_per_batch
+    # TorchRL collects whole batches, rounding a budget up to them with a warning at every
+    # start: ask for the frames it collects anyway.
+    total_frames = -(-total_frames // frames_per_batch) * frames_per_batch
     init_random = max(0, cfg.init_random_frames - run.frames)
     if cfg.backend == "local":
         collector = Collector(
