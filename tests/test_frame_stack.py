@@ -88,3 +88,10 @@ def test_a_policy_of_stacked_frames_refuses_an_env_of_other_shapes():
     policy.reset(env, 1)  # its own stack: accepted
     with pytest.raises(policies.PolicyError, match="2 of them stacked"):
         other.reset(env, 1)
+
+
+def test_per_element_input_scales_repeat_over_the_stack():
+    inputs = envs.network_inputs("ship_landing/vertical", {"deck_heave": [1.0, 2.0]}, None, 3)
+    entries = {entry[0]: entry for entry in inputs}
+    assert entries["deck_heave"][1:] == [[6], [1.0, 2.0] * 3]
+    assert entries["relative_height"][1:] == [[3], 1.0]
