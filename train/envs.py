@@ -152,9 +152,8 @@ def input_statistics(env: Env, seed: int) -> dict[str, tuple[list[float], list[f
     (tasks.input_spreads: the ship's deck motion, which random flights end before seeing) to
     that.
     """
-    specs = observation_specs(env.task)
     floors = tasks.input_spreads(*tasks.split_name(env.task))
-    keys = [key for key, spec in specs.items() if not is_image(spec)]
+    keys = vector_keys(env.task)
     statistics = {}
     with torch.random.fork_rng():
         torch.manual_seed(seed)
@@ -241,6 +240,7 @@ def record_baseline(
     domain, name = tasks.split_name(run.task)
     env_cfg = run.cfg.env
     recorded = []
+    stacks = {key: env_cfg.frame_stack for key in vector_keys(run.task) if key in keys}
     for episode in range(episodes):
         seed = run.cfg.seed + _DEMO_SEED_OFFSET + episode
         env = tasks.load(
@@ -264,7 +264,6 @@ def record_baseline(
             rows["end"].append((next_step.last(), terminated))
             time_step = next_step
         env.close()
-        stacks = {key: env_cfg.frame_stack for key in vector_keys(run.task) if key in keys}
         recorded.append(_episode(rows, keys, encode, stacks))
     return recorded
 
