@@ -63,4 +63,6 @@ def quick_overrides(recipe_task: str) -> list[str]:
     ]
     if recipe_task.startswith("ship_landing"):
         overrides.append("env.environment_kwargs={time_limit: 4.0, control_timestep: 0.1}")
+    if recipe_task.startswith("intercept"):  # 10 one-second actions, not 200, an episode
+        overrides.append("env.environment_kwargs={time_limit: 10.0}")
     return overrides

@@ -126,7 +126,7 @@ def _wave_heights() -> tuple[list[str], list[tuple[float, float]], list[list[flo
         for _ in range(_WAVE_DRAWS):
             _, hs, tp = waves.draw_sea_state(random, sea_state=code)
             profile = waves.synthesize(random, hs, tp)
-            elevation = profile.position_and_velocity(t)[0]
+            elevation = profile.position(t)
             heights.append(float(4.0 * np.std(elevation)))
         categories.append(str(code))
         ranges.append(state.hs_range)
