@@ -9,7 +9,10 @@ action spec (`_action`).
 Part 2, per task with a batched implementation: the raw loop's physics steps/s, mujoco.batch
 stepping 256 worlds without TorchRL, mjland.envs.batch.BatchedEnv at N = 1, 16, 64, 256 (frames/s
 and physics steps/s) and DMControlWrapper's frames/s, with the ratios the batched env is
-judged by: physics steps/s over the raw loop's, frames/s over DMControlWrapper's.
+judged by: physics steps/s over the raw loop's, frames/s over DMControlWrapper's. Its last
+row, "engine in BatchedEnv", is the rate of the batched env's own mujoco.batch calls inside its
+loop at N = 256 (frames over the seconds in those calls): the env's ceiling on this machine,
+since the engine runs slower between task logic than in mujoco.batch's tight loop.
 
 Part 3, the intercept tasks (one action is a second of flight: 100 physics steps, each with
 the pursuer's rotor controller in the task logic): actions/s of the batched env at N = 64,
@@ -42,6 +45,7 @@ import time
 
 import gymnasium
 import mujoco
+import mujoco.batch
 import numpy as np
 import torch
 from torchrl.data import OneHot
@@ -142,8 +146,6 @@ def torchrl_loop(domain: str, task: str, seconds: float) -> float:
 
 def batch_raw_loop(domain: str, task: str, num_worlds: int, seconds: float) -> float:
     """Returns physics steps/s of mujoco.batch stepping the task's model, no task logic."""
-    import mujoco.batch
-
     env = _stepped_env(domain, task)
     model = mujoco.MjModel.__copy__(env.physics.model.ptr)
     batch = mujoco.batch.Batch(model, nsim=num_worlds, persistent=True)
@@ -156,6 +158,41 @@ def batch_raw_loop(domain: str, task: str, num_worlds: int, seconds: float) -> f
 def batched_env_loop(domain: str, task: str, num_worlds: int, seconds: float) -> float:
     """Returns frames/s (control steps of all worlds) of the batched TorchRL env."""
     return _batched_rate(BatchedEnv(domain, task, num_worlds, seed=0), num_worlds, seconds / 2)
+
+
+def engine_in_batched_env(domain: str, task: str, num_worlds: int, seconds: float) -> float:
+    """Returns the frames/s of the batched env's own engine calls inside its loop: the frames
+    it ran over the seconds spent in mujoco.batch's step (timed around each call). Without
+    task logic and TorchRL, and with the engine as fast as it is in that loop, the env would
+    reach this rate: its ceiling here."""
+    env = BatchedEnv(domain, task, num_worlds, seed=0)
+    state = {"tensordict": env.reset()}
+    action = env.action_spec.rand()
+    timed = {"seconds": 0.0}
+    step = mujoco.batch.Batch.step
+
+    def timed_step(batch, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return step(batch, *args, **kwargs)
+        finally:
+            timed["seconds"] += time.perf_counter() - start
+
+    def frame() -> None:
+        state["tensordict"]["action"] = action
+        _, state["tensordict"] = env.step_and_maybe_reset(state["tensordict"])
+
+    for _ in range(50):
+        frame()
+    mujoco.batch.Batch.step = timed_step
+    try:
+        count, start = 0, time.perf_counter()
+        while time.perf_counter() - start < seconds / 2:
+            frame()
+            count += 1
+    finally:
+        mujoco.batch.Batch.step = step
+    return num_worlds * count / timed["seconds"]
 
 
 def _batched_rate(env: BatchedEnv, num_worlds: int, seconds: float, slow: bool = False) -> float:
@@ -191,6 +228,7 @@ def batched_part(seconds: float, results: dict, selected: list) -> None:
             (f"BatchedEnv N={n}", batched_env_loop(domain, task, n, seconds))
             for n in (1, 16, 64, 256)
         ]
+        rows.append(("engine in BatchedEnv", engine_in_batched_env(domain, task, 256, seconds)))
         for i, (name, frames) in enumerate(rows):
             label = f"{domain}/{task}" if i == 0 else ""
             physics = frames * substeps
