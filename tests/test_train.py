@@ -560,6 +560,38 @@ def test_td3_trains_twin_critics_and_delays_its_actor(tmp_path, capsys):
     assert counts[0] == critic_updates // 3 and counts[-1] == critic_updates
 
 
+def test_td3_actor_loss_on_the_first_critic_alone_is_torchrls(tmp_path):
+    """The actor loss that runs only the first critic gives TorchRL's TD3Loss.actor_loss (which
+    runs both and keeps the first): the same loss and actor gradients up to float32 rounding,
+    priority weights included, and no gradient into either critic."""
+    from torchrl.objectives import TD3Loss
+
+    learner = ddpg.Learner(run.start_run("ship_landing_vertical_ddpg", _TD3, out=tmp_path / "r"))
+    loss = learner.loss
+    assert isinstance(loss, ddpg.FirstCriticTD3Loss)
+    generator = torch.Generator().manual_seed(0)
+    shapes = {key: shape for key, shape, _ in learner.network_spec["inputs"]}
+    sample = TensorDict(
+        {key: torch.randn(64, *shape, generator=generator) for key, shape in shapes.items()},
+        [64],
+    )
+    sample["_weight"] = torch.rand(64, generator=generator)
+    results = []
+    for actor_loss in (loss.actor_loss, lambda data: TD3Loss.actor_loss(loss, data)):
+        for parameter in (*learner.actor_params, *learner.critic_params):
+            parameter.grad = None
+        value, _ = actor_loss(sample.clone())
+        value.backward()
+        grads = [p.grad.clone() for p in learner.actor_params if p.requires_grad]
+        critics = [parameter.grad for parameter in learner.critic_params]
+        assert all(grad is None or not grad.any() for grad in critics)
+        results.append((value.detach(), grads))
+    (ours, our_grads), (theirs, their_grads) = results
+    torch.testing.assert_close(ours, theirs, rtol=1e-6, atol=0)
+    for mine, reference in zip(our_grads, their_grads, strict=True):
+        torch.testing.assert_close(mine, reference, rtol=1e-4, atol=1e-7)
+
+
 def test_a_finished_run_folder_is_not_overwritten(tmp_path, capsys):
     run_dir = tmp_path / "run"
     argv = ["train", "rocket_discrete_dqn", *_tiny("rocket_discrete_dqn"), "--out", str(run_dir)]

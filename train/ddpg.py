@@ -11,7 +11,7 @@ reset at each episode start through InitTracker) or Gaussian noise, annealed fro
 TD3 (`loss.td3`, Fujimoto, van Hoof and Meger 2018) swaps in TorchRL's TD3Loss: twin critics
 whose smaller target value is bootstrapped, target-policy smoothing (clipped Gaussian noise
 on the target actor's action) and an actor and target update every `policy_delay` critic
-updates.
+updates, the actor's on the first critic alone (FirstCriticTD3Loss).
 
 Demonstrations (`demonstrations.episodes`, DDPGfD: Vecerik et al. 2017): episodes of the task's
 baseline controller recorded into the replay buffer before training and never overwritten;
@@ -338,10 +338,39 @@ class UpdateCounter(torch.nn.Module):
         self.register_buffer("updates", torch.zeros((), dtype=torch.int64))
 
 
+class FirstCriticTD3Loss(TD3Loss):
+    """TorchRL's TD3Loss whose actor loss runs the first critic alone.
+
+    TD3 (Fujimoto, van Hoof and Meger 2018, Algorithm 1) updates the actor on the first
+    critic's value; TD3Loss.actor_loss evaluates both critics (one vmapped call) and keeps
+    the first, so the second critic's forward and backward are wasted: a third of the actor
+    step. The loss is the same value; its gradients differ from the vmapped call's only in
+    float32 rounding. The critics' loss, the targets and the rest are TD3Loss's.
+    """
+
+    def actor_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict]:
+        weights = self._maybe_get_priority_weight(tensordict)
+        actor_in = tensordict.select(*self.actor_network.in_keys, strict=False)
+        with self.actor_network_params.to_module(self.actor_network, preserve_module_state=False):
+            acted = self.actor_network(actor_in)
+        critic_in = acted.select(*self.qvalue_network.in_keys, strict=False)
+        with self._cached_detach_qvalue_network_params[0].to_module(self.qvalue_network):
+            value = self.qvalue_network(critic_in).get(self.tensor_keys.state_action_value)
+        loss = self._reduce_loss(-value.squeeze(-1), tensordict=tensordict, weights=weights)
+        self._clear_weakrefs(
+            tensordict,
+            "actor_network_params",
+            "qvalue_network_params",
+            "target_actor_network_params",
+            "target_qvalue_network_params",
+        )
+        return loss, {"state_action_value_actor": value.detach().squeeze(-1)[None]}
+
+
 def make_loss(cfg: Loss, actor: Any, critic: Any, action_spec: Any) -> torch.nn.Module:
     """Returns TorchRL's DDPGLoss, or its TD3Loss (twin critics) with `loss.td3`."""
     if cfg.td3:
-        return TD3Loss(
+        return FirstCriticTD3Loss(
             actor_network=actor,
             qvalue_network=critic,
             action_spec=action_spec,
