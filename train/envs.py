@@ -14,7 +14,6 @@ from torchrl.envs import (
     Compose,
     DoubleToFloat,
     InitTracker,
-    ObservationNorm,
     RewardScaling,
     RewardSum,
     TransformedEnv,
@@ -25,7 +24,7 @@ from mjland.envs.torchrl_env import make_torchrl
 from mjland.train.config import Env, RecipeError, Run
 
 _DEMO_SEED_OFFSET = 2**29  # (-) demonstration episodes use seed + 2**29 + i: still >= 2**30
-_STATISTICS_STEPS = 256  # (control steps) of random actions in every world, for input statistics
+_STATISTICS_FRAMES = 256  # (frames, all worlds together) of random actions, for input statistics
 _MIN_SPREAD = 1e-3  # (-) the smallest standard deviation an input is divided by
 
 
@@ -145,32 +144,37 @@ def run_inputs(run: Run, scales: Mapping[str, Any] | str) -> list[list[Any]]:
 def input_statistics(env: Env, seed: int) -> dict[str, tuple[list[float], list[float]]]:
     """Returns each vector observation's (mean, std) per element over random-action steps.
 
-    TorchRL's ObservationNorm.init_stats on the recipe's training env: 256 control steps of
-    uniformly random actions in every world (episodes reset as they end), under their own
-    torch seed so that the figures depend on `seed` alone. Spreads below 1e-3 (a constant
-    input) are raised to it, and those below the task's declared spread of an input
-    (tasks.input_spreads: the ship's deck motion, which random flights end before seeing) to
-    that.
+    The statistics of TorchRL's ObservationNorm.init_stats, gathered as it gathers them (on
+    the recipe's training env, rollouts of uniformly random actions that each stop at the first
+    episode end, until they hold _STATISTICS_FRAMES frames), in one set of rollouts for every
+    key where init_stats makes its own per key; under their own torch seed so that the figures
+    depend on `seed` alone. Spreads below 1e-3 (a constant input) are raised to it, and those
+    below the task's declared spread of an input (tasks.input_spreads: the ship's deck motion,
+    which random flights end before seeing) to that.
     """
     floors = tasks.input_spreads(*tasks.split_name(env.task))
     keys = vector_keys(env.task)
-    statistics = {}
     with torch.random.fork_rng():
         torch.manual_seed(seed)
         base = make_env(env, seed)
         try:
-            for key in keys:
-                norm = ObservationNorm(in_keys=[key], standard_normal=True)
-                transformed = TransformedEnv(base, norm, auto_unwrap=False)
-                norm.init_stats(num_iter=_STATISTICS_STEPS, reduce_dim=(0, 1), cat_dim=1)
-                std = torch.clamp(norm.scale.reshape(-1), min=_MIN_SPREAD)
-                if key in floors:  # per element of one observation: repeated over a stack
-                    floor = torch.tensor(floors[key], dtype=std.dtype).reshape(-1)
-                    std = torch.maximum(std, floor.repeat(std.numel() // floor.numel()))
-                statistics[key] = (norm.loc.reshape(-1).tolist(), std.tolist())
-                transformed.close(raise_if_closed=False)
+            rollouts, frames = [], 0
+            while frames < _STATISTICS_FRAMES:
+                rollout = base.rollout(max_steps=_STATISTICS_FRAMES)
+                frames += rollout.numel()
+                rollouts.append(rollout.select(*keys))
         finally:
             base.close(raise_if_closed=False)
+    data = torch.cat(rollouts, dim=1)  # (worlds, steps)
+    statistics = {}
+    for key in keys:
+        values = data.get(key)
+        mean, std = values.mean((0, 1)), values.std((0, 1))
+        std = torch.clamp(std.reshape(-1), min=_MIN_SPREAD)
+        if key in floors:  # per element of one observation: repeated over a stack
+            floor = torch.tensor(floors[key], dtype=std.dtype).reshape(-1)
+            std = torch.maximum(std, floor.repeat(std.numel() // floor.numel()))
+        statistics[key] = (mean.reshape(-1).tolist(), std.tolist())
     return statistics
 
 
