@@ -575,7 +575,7 @@ def test_td3_actor_loss_on_the_first_critic_alone_is_torchrls(tmp_path):
         {key: torch.randn(64, *shape, generator=generator) for key, shape in shapes.items()},
         [64],
     )
-    sample["_weight"] = torch.rand(64, generator=generator)
+    sample[loss.tensor_keys.priority_weight] = torch.rand(64, generator=generator)
     results = []
     for actor_loss in (loss.actor_loss, lambda data: TD3Loss.actor_loss(loss, data)):
         for parameter in (*learner.actor_params, *learner.critic_params):

@@ -343,9 +343,10 @@ class FirstCriticTD3Loss(TD3Loss):
 
     TD3 (Fujimoto, van Hoof and Meger 2018, Algorithm 1) updates the actor on the first
     critic's value; TD3Loss.actor_loss evaluates both critics (one vmapped call) and keeps
-    the first, so the second critic's forward and backward are wasted: a third of the actor
-    step. The loss is the same value; its gradients differ from the vmapped call's only in
-    float32 rounding. The critics' loss, the targets and the rest are TD3Loss's.
+    the first, so the second critic's forward and backward are wasted (about a fifth of
+    the actor step with 256-256 networks). The loss is the same value; its gradients differ
+    from the vmapped call's only in float32 rounding. The critics' loss, the targets and the
+    rest are TD3Loss's.
     """
 
     def actor_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict]:
