@@ -165,9 +165,7 @@ def engine_in_batched_env(domain: str, task: str, num_worlds: int, seconds: floa
     it ran over the seconds spent in mujoco.batch's step (timed around each call). Without
     task logic and TorchRL, and with the engine as fast as it is in that loop, the env would
     reach this rate: its ceiling here."""
-    env = BatchedEnv(domain, task, num_worlds, seed=0)
-    state = {"tensordict": env.reset()}
-    action = env.action_spec.rand()
+    frame = _holding_one_action(BatchedEnv(domain, task, num_worlds, seed=0))
     timed = {"seconds": 0.0}
     step = mujoco.batch.Batch.step
 
@@ -177,10 +175,6 @@ def engine_in_batched_env(domain: str, task: str, num_worlds: int, seconds: floa
             return step(batch, *args, **kwargs)
         finally:
             timed["seconds"] += time.perf_counter() - start
-
-    def frame() -> None:
-        state["tensordict"]["action"] = action
-        _, state["tensordict"] = env.step_and_maybe_reset(state["tensordict"])
 
     for _ in range(50):
         frame()
@@ -195,9 +189,9 @@ def engine_in_batched_env(domain: str, task: str, num_worlds: int, seconds: floa
     return num_worlds * count / timed["seconds"]
 
 
-def _batched_rate(env: BatchedEnv, num_worlds: int, seconds: float, slow: bool = False) -> float:
-    """Returns frames/s of `env` holding one random action; `slow` (Warp, or a second of flight
-    per action) measures in short blocks."""
+def _holding_one_action(env: BatchedEnv):
+    """Returns a function that steps `env` (reset here) one frame with one random action,
+    resetting the worlds whose episodes end."""
     state = {"tensordict": env.reset()}
     action = env.action_spec.rand()
 
@@ -205,6 +199,13 @@ def _batched_rate(env: BatchedEnv, num_worlds: int, seconds: float, slow: bool =
         state["tensordict"]["action"] = action
         _, state["tensordict"] = env.step_and_maybe_reset(state["tensordict"])
 
+    return step
+
+
+def _batched_rate(env: BatchedEnv, num_worlds: int, seconds: float, slow: bool = False) -> float:
+    """Returns frames/s of `env` holding one random action; `slow` (Warp, or a second of flight
+    per action) measures in short blocks."""
+    step = _holding_one_action(env)
     slow = slow or env.core.backend == "warp"
     return num_worlds * _rate(step, seconds, warmup=3 if slow else 50, block=1 if slow else 100)
 
