@@ -16,18 +16,30 @@ _SEED = 40
 
 def _policy(task: str, frames: int) -> policies.NetworkPolicy:
     inputs = envs.network_inputs(task, None, frame_stack=frames)
-    network = policies.build_network({"inputs": inputs, "hidden": [8], "outputs": 4})
+    cnn = {"channels": [4], "kernels": [8], "strides": [8]}
+    network = policies.build_network({"inputs": inputs, "cnn": cnn, "hidden": [8], "outputs": 4})
     keys = [entry[0] for entry in inputs]
     action = {"kind": "continuous", "low": [-1.0] * 4, "high": [1.0] * 4}
     return policies.NetworkPolicy(network, keys, action, frame_stack=frames)
 
 
-def test_the_policy_stacks_what_the_training_envs_catframes_stacked_across_episodes():
+@pytest.mark.parametrize(
+    ("task", "steps", "limits"),
+    [
+        ("ship_landing/full", 30, {"time_limit": 0.2}),
+        # images: depth (H, W) stacked to (H, W, k), rgb (H, W, 3) to (H, W, 3k); one camera
+        # frame per control step
+        ("ship_landing/vision", 12, {"time_limit": 0.4, "control_timestep": 0.1}),
+    ],
+)
+def test_the_policy_stacks_what_the_training_envs_catframes_stacked_across_episodes(
+    task, steps, limits
+):
     """World 0 of the training env (seeded S) and the dm_control env seeded S take the same
     actions over three short episodes: the policy's stacked observations are the env's."""
-    task, steps = "ship_landing/full", 30
-    cfg = Env(task=task, num_envs=2, frame_stack=_FRAMES, environment_kwargs={"time_limit": 0.2})
+    cfg = Env(task=task, num_envs=2, frame_stack=_FRAMES, environment_kwargs=limits)
     train_env = envs.make_env(cfg, _SEED)
+    keys = list(envs.observation_specs(task))
     random = np.random.RandomState(0)
     actions = random.uniform(-0.3, 0.3, size=(steps, 2, 4)).astype(np.float32)  # as sent
     stacked = []
@@ -35,18 +47,21 @@ def test_the_policy_stacks_what_the_training_envs_catframes_stacked_across_episo
     for t in range(steps):
         tensordict["action"] = torch.as_tensor(actions[t], dtype=torch.float32)
         out, tensordict = train_env.step_and_maybe_reset(tensordict)
-        stacked.append((out[0].select(*envs.vector_keys(task)), bool(out["next", "done"][0])))
+        stacked.append((out[0].select(*keys), bool(out["next", "done"][0])))
     train_env.close()
 
-    env = tasks.load("ship_landing", "full", {"random": _SEED}, {"time_limit": 0.2})
+    env = tasks.load(*tasks.split_name(task), {"random": _SEED}, limits)
     policy = _policy(task, _FRAMES)
     time_step, episodes = env.reset(), 1
     policy.reset(env, _SEED)
     for t, (expected, done) in enumerate(stacked):
         ours = policy.stack(time_step.observation)
-        for key in envs.vector_keys(task):
-            mine = torch.as_tensor(np.asarray(ours[key], dtype=np.float32))
-            assert mine.shape == (_FRAMES * time_step.observation[key].shape[0],), key
+        for key in keys:
+            mine = torch.as_tensor(ours[key])
+            if mine.dtype == torch.float64:  # as the training env's DoubleToFloat
+                mine = mine.float()
+            shape = policies.stacked_shape(time_step.observation[key].shape, _FRAMES)
+            assert list(mine.shape) == shape, key
             assert torch.equal(mine, expected[key]), (t, key)
         time_step = env.step(actions[t, 0])
         assert time_step.last() == done, t
@@ -77,6 +92,18 @@ def test_demonstrations_are_stacked_as_the_env_stacks_them():
     np.testing.assert_array_equal(stacked[0], [0, 1, 0, 1, 0, 1])
     np.testing.assert_array_equal(stacked[3], [2, 3, 4, 5, 6, 7])
     assert envs.stacked_frames(values, 1) is values
+
+
+@pytest.mark.parametrize("shape", [(5, 6), (5, 6, 3)])
+def test_demonstration_images_are_stacked_as_the_policy_stacks_them(shape):
+    """Row t of a recorded episode's stacked images is the policy's stack at step t."""
+    values = np.random.default_rng(0).uniform(size=(4, *shape)).astype(np.float32)
+    stacked = envs.stacked_frames(values, 2)
+    assert list(stacked.shape[1:]) == policies.stacked_shape(shape, 2)
+    for t in range(4):
+        frames = [values[max(t - 1, 0)], values[t]]
+        np.testing.assert_array_equal(stacked[t], policies.stack_frames(frames))
+    np.testing.assert_array_equal(stacked[2][..., -1], values[2].reshape(5, 6, -1)[..., -1])
 
 
 def test_a_policy_of_stacked_frames_refuses_an_env_of_other_shapes():

@@ -120,7 +120,8 @@ class Env:
     )
     frame_stack: int = doc(
         1,
-        "observations each vector input holds, oldest first (TorchRL's CatFrames); 1: the last",
+        "observations each input holds, oldest first, images along their channels (TorchRL's "
+        "CatFrames); 1: the last",
         low=1,
     )
 

@@ -17,6 +17,7 @@ from torchrl.envs import (
     RewardScaling,
     RewardSum,
     TransformedEnv,
+    UnsqueezeTransform,
 )
 
 from mjland import policies, tasks
@@ -56,7 +57,7 @@ def float_image_keys(task: str) -> list[str]:
 
 
 def vector_keys(task: str) -> list[str]:
-    """Returns the task's vector observation keys: those a frame stack (env.frame_stack) holds."""
+    """Returns the task's vector observation keys: those input statistics normalise."""
     return [name for name, spec in observation_specs(task).items() if not is_image(spec)]
 
 
@@ -73,14 +74,11 @@ def network_inputs(
     network at order one. `scales="auto"` takes every vector input's (mean, standard
     deviation) from `statistics` (input_statistics) instead: the network then feeds
     (x - mean) / std. Either way the factors are part of the network spec, so the shipped
-    policy applies the same ones. With `frame_stack` k > 1 a vector input of d elements is k
-    observations side by side (k * d elements, a factor list repeated k times), as the
-    training env's CatFrames gives them.
+    policy applies the same ones. With `frame_stack` k > 1 every input is k observations side
+    by side as the training env's CatFrames gives them (policies.stacked_shape): a vector of d
+    elements k * d (a factor list repeated k times), an image k times its channels.
     """
-    specs = {
-        key: _StackedSpec(spec, frame_stack) if not is_image(spec) else spec
-        for key, spec in observation_specs(task).items()
-    }
+    specs = {key: _StackedSpec(spec, frame_stack) for key, spec in observation_specs(task).items()}
     if scales == "auto":
         return [_normalised(key, spec, (statistics or {}).get(key)) for key, spec in specs.items()]
     unknown = sorted(set(scales or {}) - set(specs))
@@ -109,21 +107,25 @@ def network_inputs(
 
 
 class _StackedSpec:
-    """A vector observation's spec as a network reads it: `frames` observations side by side."""
+    """An observation's spec as a network reads it: `frames` observations side by side."""
 
     def __init__(self, spec: Any, frames: int) -> None:
-        self.observed = int(spec.shape[0])  # every task's vector observations are 1-D
-        self.shape = (self.observed * frames,)
+        self.spec = spec
+        self.observed = int(spec.shape[0])  # a vector's elements (every task's are 1-D)
+        self.shape = tuple(policies.stacked_shape(spec.shape, frames))
 
 
-def _image_scale(spec: Any) -> float:
+def _image_scale(stacked: _StackedSpec) -> float:
+    spec = stacked.spec
     if is_image(spec) and hasattr(spec, "maximum"):
         return 1.0 / float(np.max(spec.maximum))
     return 1.0
 
 
-def _normalised(key: str, spec: Any, stats: tuple[list[float], list[float]] | None) -> list:
-    if is_image(spec) or stats is None:
+def _normalised(
+    key: str, spec: _StackedSpec, stats: tuple[list[float], list[float]] | None
+) -> list:
+    if is_image(spec.spec) or stats is None:
         return [key, list(spec.shape), _image_scale(spec)]
     mean, std = stats
     return [key, list(spec.shape), [1.0 / s for s in std], [float(m) for m in mean]]
@@ -199,8 +201,9 @@ def make_env(env: Env, seed: int, device: str = "cpu") -> TransformedEnv:
 
     The batched env, with float64 keys cast to float32, an InitTracker (OU noise resets on
     it), a RewardSum (episode returns for the logs), when env.frame_stack is k > 1 TorchRL's
-    CatFrames over the vector observations (each the last k side by side, oldest first; a new
-    episode's first one repeated), and, when env.reward_scale is not 1, the rewards scaled for
+    CatFrames over the observations (each the last k side by side, oldest first, images along
+    their channels, a one-channel image given its channel axis first; a new episode's first
+    observation repeated), and, when env.reward_scale is not 1, the rewards scaled for
     learning.
     """
     domain, task = tasks.split_name(env.task)
@@ -215,9 +218,11 @@ def make_env(env: Env, seed: int, device: str = "cpu") -> TransformedEnv:
     )
     transforms = [DoubleToFloat(), InitTracker(), RewardSum()]  # RewardSum: the task's returns
     if env.frame_stack > 1:
-        transforms.append(
-            CatFrames(N=env.frame_stack, dim=-1, in_keys=vector_keys(env.task), padding="same")
-        )
+        specs = observation_specs(env.task)
+        flat = [key for key, spec in specs.items() if is_image(spec) and len(spec.shape) == 2]
+        if flat:
+            transforms.append(UnsqueezeTransform(-1, in_keys=flat))
+        transforms.append(CatFrames(N=env.frame_stack, dim=-1, in_keys=list(specs), padding="same"))
     if env.reward_scale != 1.0:
         transforms.append(RewardScaling(loc=0.0, scale=env.reward_scale))
     return TransformedEnv(base, Compose(*transforms))
@@ -244,7 +249,7 @@ def record_baseline(
     domain, name = tasks.split_name(run.task)
     env_cfg = run.cfg.env
     recorded = []
-    stacks = {key: env_cfg.frame_stack for key in vector_keys(run.task) if key in keys}
+    stacks = {key: env_cfg.frame_stack for key in keys}
     for episode in range(episodes):
         seed = run.cfg.seed + _DEMO_SEED_OFFSET + episode
         env = tasks.load(
@@ -273,11 +278,14 @@ def record_baseline(
 
 
 def stacked_frames(values: np.ndarray, frames: int) -> np.ndarray:
-    """Returns an episode's observations (T, d) as a frame stack sees them (T, frames * d): row t
-    holds rows t - frames + 1 ... t side by side, the first row standing in for those before
-    it (CatFrames' padding="same")."""
+    """Returns an episode's observations (T, ...) as a frame stack sees them: row t holds rows
+    t - frames + 1 ... t side by side as policies.stack_frames lays them out (a vector (T, d)
+    becomes (T, frames * d), an image (T, H, W) (T, H, W, frames)), the first row standing in
+    for those before it (CatFrames' padding="same")."""
     if frames == 1:
         return values
+    if values.ndim == 3:  # one-channel images: their channel axis made
+        values = values[..., None]
     padded = np.concatenate([np.repeat(values[:1], frames - 1, axis=0), values])
     steps = len(values)
     return np.concatenate([padded[i : i + steps] for i in range(frames)], axis=-1)

@@ -35,6 +35,8 @@ from mjland.policies.networks import (
     build_mlp,
     build_network,
     is_image_shape,
+    stack_frames,
+    stacked_shape,
 )
 
 BASELINE_NAMES = ("pid", "scripted")
@@ -222,6 +224,8 @@ __all__ = [
     "build_mlp",
     "build_network",
     "is_image_shape",
+    "stack_frames",
+    "stacked_shape",
     "checkpoint_path",
     "load_checkpoint",
     "pack_state",

@@ -63,6 +63,28 @@ def is_image_shape(shape: Sequence[int]) -> bool:
     return len(shape) >= 2
 
 
+def stacked_shape(shape: Sequence[int], frames: int) -> list[int]:
+    """Returns the shape a network reads of an observation of `shape` on a frame stack of
+    `frames`: a vector's d elements k times side by side (k * d), an image's channels k times
+    along its last axis (H, W, k * C; a one-channel (H, W) image becomes (H, W, k)); with one
+    frame, the observation's own shape."""
+    shape = [int(d) for d in shape]
+    if frames == 1:
+        return shape
+    if not is_image_shape(shape):
+        return [int(np.prod(shape)) * frames]
+    channels = shape[2] if len(shape) > 2 else 1
+    return [shape[0], shape[1], channels * frames]
+
+
+def stack_frames(frames: Sequence[np.ndarray]) -> np.ndarray:
+    """Returns observations of one key, oldest first, side by side as `stacked_shape` lays them
+    out: vectors concatenated, images along their channels."""
+    if frames[0].ndim == 2:  # a one-channel image: its channel axis made
+        return np.stack(frames, axis=-1)
+    return np.concatenate(frames, axis=-1)
+
+
 def _input_scale(scale: Any, shape: Sequence[int]) -> float | tuple[float, ...]:
     """Returns an input's scale: one number, or one per element of a vector input."""
     if isinstance(scale, int | float):
@@ -190,8 +212,9 @@ class NetworkPolicy:
     The network takes the observation's `keys` one tensor each, in its spec's order. action =
     {"kind": "discrete"} (argmax) or {"kind": "continuous", "low", "high"} (the network's
     output squashed by tanh into [low, high]). A network trained on a frame stack of k
-    (`frame_stack`: TorchRL's CatFrames in the training env) reads each vector input as its
-    last k observations side by side, oldest first; the policy keeps them (`stack`).
+    (`frame_stack`: TorchRL's CatFrames in the training env) reads each input as its last k
+    observations side by side, oldest first (images along their channels); the policy keeps
+    them (`stack`).
     """
 
     def __init__(
@@ -263,9 +286,7 @@ class NetworkPolicy:
             return
         inputs, outputs = declared
         for key, shape in inputs:
-            seen = list(observed[key].shape)
-            if self.frame_stack > 1 and not is_image_shape(shape):
-                seen = [int(np.prod(seen)) * self.frame_stack]
+            seen = stacked_shape(observed[key].shape, self.frame_stack)
             if seen != list(shape):
                 raise PolicyError(
                     f"{self.name} reads {key!r} of shape {list(shape)}, this task observes "
@@ -300,9 +321,10 @@ class NetworkPolicy:
 
     def stack(self, observation: Mapping[str, np.ndarray]) -> Mapping[str, np.ndarray]:
         """Returns the observation the network reads at this decision: with a frame stack of
-        k, each vector input's last k observations side by side, oldest first, the episode's
-        first standing in for those before it (CatFrames' padding="same"). Each call is one
-        decision of the episode `reset` started."""
+        k, each input's last k observations side by side, oldest first (`stack_frames`: images
+        along their channels), the episode's first standing in for those before it
+        (CatFrames' padding="same"). Each call is one decision of the episode `reset`
+        started."""
         k = self.frame_stack
         if k == 1:
             return observation
@@ -312,14 +334,13 @@ class NetworkPolicy:
                 raise PolicyError(
                     f"{self.name}: a frame stack needs a network that declares its inputs"
                 )
-            stacked = [key for key, shape in declared[0] if not is_image_shape(shape)]
-            first = {key: np.array(observation[key]) for key in stacked}
+            first = {key: np.array(observation[key]) for key, _ in declared[0]}
             self._frames = {key: collections.deque([v] * k, maxlen=k) for key, v in first.items()}
         else:
             for key, frames in self._frames.items():
                 frames.append(np.array(observation[key]))
         out = dict(observation)
-        out.update({key: np.concatenate(frames) for key, frames in self._frames.items()})
+        out.update({key: stack_frames(frames) for key, frames in self._frames.items()})
         return out
 
     def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
@@ -340,7 +361,7 @@ class CheckpointPolicy(NetworkPolicy):
     "policy.<parameter>" hold the network's weights. An optional "control_timestep" (s) is the
     step the network was trained at: on an env with a shorter control step it holds each
     action (NetworkPolicy.reset); an optional "frame_stack" (k > 1) the observations each
-    vector input holds (NetworkPolicy.stack).
+    input holds (NetworkPolicy.stack).
     """
 
     def __init__(self, path: str | os.PathLike, task: str | None = None) -> None:
