@@ -129,6 +129,24 @@ def test_a_target_holds_only_when_each_of_its_parts_does():
     assert release.check_target("intercept/depth_wide", good, pid) == {"target": None, "met": None}
 
 
+def test_card_metrics_agree_to_float_rounding_and_no_further():
+    """A card re-evaluated on another kind of CPU matches to the last digits, not beyond."""
+    card = {
+        "vz": {"mean": 0.5994113395071764, "median": 0.6, "p95": 0.65, "count": 100, "unit": "m/s"}
+    }
+    rounded = {"vz": {**card["vz"], "mean": 0.5994113356554188}}  # AVX2 beside AVX-512
+    assert release.metrics_agree({"vz": {**card["vz"], "mean": 0.59941 * (1 + 8e-6)}}, card)
+    assert release.metrics_agree(rounded, card)
+    for changed in (
+        {"vz": {**card["vz"], "mean": 0.6}},
+        {"vz": {**card["vz"], "count": 99}},
+        {"vz": {**card["vz"], "p95": None}},
+        {**card, "tilt": card["vz"]},
+    ):
+        assert not release.metrics_agree(changed, card)
+        assert not release.metrics_agree(card, changed)
+
+
 @pytest.mark.parametrize(
     ("recipe", "overrides", "name", "demos"),
     [

@@ -67,6 +67,11 @@ HERE = Path(__file__).resolve().parent
 PRETRAINED = HERE / "pretrained"
 RESULTS = HERE / "results"
 _IGNORED_IN_OVERRIDES = ("logger.dir",)  # where the run was written, not how it trained
+# (-) relative spread of a metric between CPU kinds: the shipped cards' metrics reproduced on an
+# AVX2 machine differ from the AVX-512 one's by up to 8e-6 (ship_landing_full's landing error:
+# the float32 networks and numpy's float64 kernels round differently, and a flight carries
+# those roundings to its touchdown), the PIDs' by about 1e-15
+_METRIC_REL_TOL = 1e-4
 
 
 def _summary(report: Mapping[str, Any]) -> dict[str, Any]:
@@ -430,12 +435,36 @@ def _baseline(task: str) -> Any:
     return tasks.baseline(*tasks.split_name(task))
 
 
+def metrics_agree(
+    now: Mapping[str, Mapping[str, Any]],
+    then: Mapping[str, Mapping[str, Any]],
+    rel: float = _METRIC_REL_TOL,
+) -> bool:
+    """Returns whether two cards' metrics are the same: the same names, counts and units, and
+    each mean, median and p95 equal to within `rel` of its size (or both missing)."""
+    if set(now) != set(then):
+        return False
+    for name, stats in now.items():
+        old = then[name]
+        if stats.get("count") != old.get("count") or stats.get("unit") != old.get("unit"):
+            return False
+        for key in ("mean", "median", "p95"):
+            a, b = stats.get(key), old.get(key)
+            if (a is None) != (b is None):
+                return False
+            if a is not None and not math.isclose(a, b, rel_tol=rel, abs_tol=rel):
+                return False
+    return True
+
+
 def check_card(path: Path, update: bool = False) -> list[str]:
     """Re-evaluates a shipped card's policy and baseline; returns what differs from the card.
 
-    Compared: success rates, intervals, outcomes, every metric statistic and each episode's
-    success. With `update`, writes today's fingerprint, the run's overrides, its algorithm's
-    name and whether today's target is met into the card.
+    Compared: success rates, intervals, outcomes and each episode's success exactly, every
+    metric statistic to within float rounding (`metrics_agree`: a card measured on another
+    kind of CPU differs in its last digits, as float kernels round by SIMD level).
+    With `update`, writes today's fingerprint, the run's overrides, its algorithm's name and
+    whether today's target is met into the card.
     """
     card = json.loads(path.read_text())
     task, evaluated = card["task"], card["evaluation"]
@@ -447,9 +476,11 @@ def check_card(path: Path, update: bool = False) -> list[str]:
     differences = []
     for key, report in (("policy", policy), ("baseline", baseline)):
         now, then = _summary(report), evaluated[key]
-        for field in ("success_rate", "success_ci95", "outcomes", "metrics"):
+        for field in ("success_rate", "success_ci95", "outcomes"):
             if now[field] != then[field]:
                 differences.append(f"{key}.{field}: card {then[field]!r}, now {now[field]!r}")
+        if not metrics_agree(now["metrics"], then["metrics"]):
+            differences.append(f"{key}.metrics: card {then['metrics']!r}, now {now['metrics']!r}")
     if _successes(policy) != evaluated["per_episode_success"]:
         differences.append("per_episode_success differs")
     if update and not differences:
