@@ -28,16 +28,19 @@
     <geom name="sea" type="plane" size="300 300 0.1" material="sea" contype="0" conaffinity="0"
       group="3"/>
     <!-- The sea cameras see: strips across the waves near the ship, which the task lays on the
-         waves of each rendered frame (tasks/ship_landing/sea.py adds and moves them), and calm
-         sea beyond them to the horizon. At rest they lie 0.5 m under the altimeter's plane,
-         so no ray of the physics ever meets them first. -->
-    <geom name="sea_north" type="plane" size="6000 1500 0.1" pos="0 4500 -0.5" material="sea_waves"
+         waves of each rendered frame (tasks/ship_landing/scenery.py adds and moves them), and
+         calm sea beyond them to the horizon. At rest their tops lie 0.5 m under the altimeter's
+         plane, so no ray of the physics ever meets them first. The calm sea is four thin boxes,
+         not planes: drawn by llvmpipe, each plane cost about 1 ms a depth frame and 4 ms a
+         colour frame whatever the image size or grid spacing (measured at 64x64: the belly
+         camera's frames took 10.5 and 24 ms with planes, 6 and 9 ms with these boxes). -->
+    <geom name="sea_north" type="box" size="6000 1500 0.05" pos="0 4500 -0.55" material="sea_waves"
       contype="0" conaffinity="0"/>
-    <geom name="sea_south" type="plane" size="6000 1500 0.1" pos="0 -4500 -0.5" material="sea_waves"
+    <geom name="sea_south" type="box" size="6000 1500 0.05" pos="0 -4500 -0.55" material="sea_waves"
       contype="0" conaffinity="0"/>
-    <geom name="sea_east" type="plane" size="2850 3000 0.1" pos="3150 0 -0.5" material="sea_waves"
+    <geom name="sea_east" type="box" size="2850 3000 0.05" pos="3150 0 -0.55" material="sea_waves"
       contype="0" conaffinity="0"/>
-    <geom name="sea_west" type="plane" size="2850 3000 0.1" pos="-3150 0 -0.5" material="sea_waves"
+    <geom name="sea_west" type="box" size="2850 3000 0.05" pos="-3150 0 -0.55" material="sea_waves"
       contype="0" conaffinity="0"/>
     <camera name="fixed" pos="-22 -22 20" xyaxes="0.7071 -0.7071 0 0.38 0.38 0.84" fovy="45"/>
     <camera name="side" pos="0 -30 12" xyaxes="1 0 0 0 0.26 0.97" fovy="50"/>
