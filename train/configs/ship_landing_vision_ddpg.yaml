@@ -10,8 +10,14 @@
 # colour (64, 64, 6)), and actions are held 0.1 s, the camera's period, so the two frames of a
 # stack are always 0.1 s apart (at 0.04 s most stacks would hold one frame twice). A
 # transition (both steps' stacks, depth as float16) takes 82 kB, so the buffer keeps 60k (4.9 GB).
-# Earlier, with one frame and 0.04 s actions: 0 % at 200k frames (every evaluation at 0 %; the
-# flights crash or leave the arena though the cloning loss fell to 0.07).
+# Not shipped. Earlier, with one frame and 0.04 s actions: 0 % at 200k frames (every
+# evaluation at 0 %; the flights crash or leave the arena though the cloning loss fell to
+# 0.07). With the stack, seed 1073741824: 0 % at 25k, 50k, 75k and 100k frames (70 min here;
+# evaluation flights end after 3-14 s on average, crashed or out of bounds). Behaviour cloning
+# alone on that run's 12.8k demonstration transitions (3000 updates of this actor, squared
+# error 0.011 to the baseline's actions) landed 0 of 20 (11 crashed, 9 out of bounds): the
+# image policy does not follow the baseline closely enough to keep the deck in view, so the
+# missing velocity was not the only thing in the way.
 algorithm: ddpg
 env:
   task: ship_landing/vision
