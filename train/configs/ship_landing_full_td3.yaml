@@ -13,7 +13,10 @@
 # These settings, same seed: evaluations 65-85 % from 1.25M frames (2M in 65 min, beside
 # other runs); its best policy (1.83M frames) lands 77 % (68-84 %) of the card's episodes
 # (PID 98 %, the DDPGfD card 69 %), still quickly (5.0 s) and crashing mostly at sea states
-# 5-6. One seed; not shipped: 90 % not reached.
+# 5-6. The same seed again after the input statistics came from one set of rollouts (2M frames
+# across four sittings, 12k frames/min alone): evaluations 0 % to 625k frames, 20-65 % from
+# 800k, 30-75 % over 1.6-2M; its best policy (1.9M frames) lands 75 % (66-83 %) of the card's
+# episodes, touching down after 5.8 s. Not shipped: 90 % not reached.
 algorithm: ddpg
 env:
   task: ship_landing/full
