@@ -441,7 +441,8 @@ def metrics_agree(
     rel: float = _METRIC_REL_TOL,
 ) -> bool:
     """Returns whether two cards' metrics are the same: the same names, counts and units, and
-    each mean, median and p95 equal to within `rel` of its size (or both missing)."""
+    each mean, median and p95 equal to within `rel` of its size, or of 1 near zero (or both
+    missing)."""
     if set(now) != set(then):
         return False
     for name, stats in now.items():
