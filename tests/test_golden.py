@@ -11,8 +11,10 @@ one step of one task fails here, naming the task, the rollout and the first step
 
 Digests are of the exact float bytes, so they hold for one mujoco version on one kind of CPU.
 numpy picks its float64 kernels (cos, sin, exp, sums) by the CPU's SIMD level at import, and
-the AVX-512 kernels (X86_V4) round differently from the AVX2 ones (X86_V3), so each level has
-its own record, tests/golden/<cpu_kind()>.json. On a CPU kind with no record, or under another
+the AVX-512 kernels (X86_V4) round differently from the AVX2 ones (X86_V3); OpenBLAS, under
+numpy's matrix products, picks its kernels by CPU model, and runs its AVX2 ones on an AVX-512
+CPU it does not know (an AMD Zen 5). So each pair of levels has its own record,
+tests/golden/<cpu_kind()>.json. On a CPU kind with no record, or under another
 mujoco version, the test skips with a message. Add a kind only from a commit that passes on a
 recorded kind, so that every record holds one behaviour. Rendered images (intercept) are
 digested apart from the rest, and compared only where the OpenGL renderer is the one they were
@@ -32,6 +34,7 @@ from typing import Any
 import mujoco
 import numpy as np
 import pytest
+import threadpoolctl
 import torch
 from dm_env import specs
 from numpy.lib import introspect
@@ -243,9 +246,20 @@ def _renderer_name() -> str:
         renderer.close()
 
 
+# OpenBLAS's x86 kernel sets (its `architecture`, as threadpoolctl reports it) by SIMD level
+_BLAS_LEVELS = {
+    "haswell": "X86_V3",
+    "zen": "X86_V3",
+    "skylakex": "X86_V4",
+    "cooperlake": "X86_V4",
+    "sapphirerapids": "X86_V4",
+}
+
+
 def cpu_kind() -> str:
     """Returns the machine and the highest SIMD level numpy's float64 loops run at here, e.g.
-    "x86_64-X86_V3" (numpy.lib.introspect: the target each dispatched loop uses now)."""
+    "x86_64-X86_V3" (numpy.lib.introspect: the target each dispatched loop uses now), with
+    OpenBLAS's level after it where that differs, e.g. "x86_64-X86_V4-openblas_X86_V3"."""
     targets = {
         loop["current"].removeprefix("baseline(").removesuffix(")")
         for loops in introspect.opt_func_info(signature="float64").values()
@@ -255,7 +269,15 @@ def cpu_kind() -> str:
     if any(t.startswith("AVX512") for t in targets):
         x86.append("X86_V4")
     level = x86[-1] if x86 else "+".join(sorted(targets))  # ASIMD, VSX, ... elsewhere
-    return f"{platform.machine()}-{level}"
+    kind = f"{platform.machine()}-{level}"
+    blas = {  # OpenBLAS's level, once per loaded copy of it
+        _BLAS_LEVELS.get(str(library.get("architecture")).lower())
+        for library in threadpoolctl.threadpool_info()
+        if library.get("internal_api") == "openblas"
+    }
+    for other in sorted(blas - {None, level}):
+        kind += f"-openblas_{other}"
+    return kind
 
 
 def golden_path() -> Path:
