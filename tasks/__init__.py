@@ -143,6 +143,18 @@ def baseline(domain: str, task: str) -> Any:
     return variant(domain, task).baseline()
 
 
+def teacher(domain: str, task: str) -> Any:
+    """Returns a new instance of a task's privileged teacher (a policy reading the true state
+    from a dm_control env's physics); ValueError for a task that declares none."""
+    declared = variant(domain, task).teacher
+    if declared is None:
+        with_one = [f"{d}/{t}" for d, t in ALL_TASKS if DOMAINS[d].variants[t].teacher]
+        raise ValueError(
+            f"{domain}/{task} has no teacher (tasks with one: {', '.join(with_one) or 'none'})"
+        )
+    return declared()
+
+
 def load(
     domain: str,
     task: str,

@@ -39,6 +39,8 @@ class Variant:
     trajectory: (observation key, element) reports plot, when not the domain's.
     target: what a shipped policy of this task must reach on its card's episodes.
     images: whether its observations hold camera images (rendered as it steps).
+    teacher: a privileged controller (a policy class reading the true state from the env's
+    physics) for a task whose observations hide it: it labels visited states for imitation.
     """
 
     name: str
@@ -49,6 +51,7 @@ class Variant:
     trajectory: tuple[str, int] | None = None
     target: Mapping[str, Any] | None = None
     images: bool = False
+    teacher: type | None = None
 
 
 @dataclasses.dataclass

@@ -46,6 +46,11 @@ _TINY_BY_DOMAIN = {
 }
 _TINY_DQFD = ["dqfd.demo_episodes=1", "dqfd.pretrain_updates=3"]
 _TINY_DDPGFD = ["demonstrations.episodes=1"]
+_TINY_DAGGER = [
+    "demonstrations.dagger_rounds=2",
+    "demonstrations.dagger_episodes=1",
+    "demonstrations.dagger_updates=2",
+]
 
 
 def _tiny(recipe: str) -> list[str]:
@@ -54,6 +59,8 @@ def _tiny(recipe: str) -> list[str]:
     extra = _TINY_DQFD if cfg.algorithm == "dqn" and cfg.dqfd.enabled else []
     if cfg.algorithm == "ddpg" and cfg.demonstrations.episodes:
         extra = _TINY_DDPGFD
+    if cfg.algorithm == "ddpg" and cfg.demonstrations.dagger_rounds:
+        extra = [*extra, *_TINY_DAGGER]
     if cfg.algorithm == "ppo":  # on-policy: no random frames, a buffer of one batch
         batch = 32 if domain == "intercept" else 64
         extra = ["collector.init_random_frames=0", f"replay_buffer.size={batch}"]

@@ -18,7 +18,10 @@ baseline controller recorded into the replay buffer before training and never ov
 with `bc_weight` the actor's loss adds that weight times the behaviour-cloning error on the
 demonstrated transitions; with `q_filter` only where the critic rates the demonstrated action
 above the actor's (the Q filter of Nair et al. 2018), so the actor leaves the demonstrations
-where it does better.
+where it does better. `expert: teacher` has the task's privileged teacher fly them instead of
+its baseline (ship_landing/vision: the full task's PID on the true state), and
+`dagger_rounds` trains the actor by DAgger from that teacher before any collection
+(mjland.train.dagger), the loop then evaluating it before the first frame.
 """
 
 from __future__ import annotations
@@ -38,12 +41,13 @@ from torchrl.modules import (
 )
 from torchrl.objectives import DDPGLoss, TD3Loss
 
-from mjland import policies
-from mjland.train import envs, loop, replay
+from mjland import policies, tasks
+from mjland.train import dagger, envs, loop, replay
 from mjland.train.config import (
     Collector,
     ConvTorso,
     Recipe,
+    RecipeError,
     ReplayBuffer,
     Run,
     doc,
@@ -94,11 +98,18 @@ class Loss:
 
 @dataclasses.dataclass
 class Demonstrations:
-    """DDPGfD: the baseline's episodes in the buffer, behaviour cloning on them."""
+    """DDPGfD: the baseline's episodes in the buffer, behaviour cloning on them; DAgger from
+    the task's privileged teacher before any collection."""
 
     episodes: int = doc(0, "baseline episodes kept in the buffer for good (0: none)", low=0)
     bc_weight: float = doc(0.0, "behaviour cloning on them (0: off)", low=0)
     q_filter: bool = doc(False, "clone only where the critic rates the demonstration higher")
+    expert: Literal["baseline", "teacher"] = doc(
+        "baseline", "who flies the demonstrations: the baseline or the privileged teacher"
+    )
+    dagger_rounds: int = doc(0, "DAgger rounds from the task's teacher before training", low=0)
+    dagger_episodes: int = doc(20, "episodes flown per DAgger round", low=1)
+    dagger_updates: int = doc(1000, "actor updates on the labels after each round", low=0)
 
 
 @dataclasses.dataclass
@@ -246,6 +257,12 @@ class Learner:
         self.action = {"kind": "continuous", "low": low.tolist(), "high": high.tolist()}
         self.stored = envs.transition_keys(run.task)
         self.sampler = None  # the recipe's replay sampler
+        self.evaluates_pretraining = cfg.demonstrations.dagger_rounds > 0
+        if cfg.demonstrations.dagger_rounds or cfg.demonstrations.expert == "teacher":
+            try:
+                tasks.teacher(*tasks.split_name(run.task))
+            except ValueError as error:
+                raise RecipeError(f"demonstrations: {error}") from None
 
     def demonstrations(self) -> TensorDictBase | None:
         """Returns the baseline's episodes (DDPGfD), or None without demonstrations."""
@@ -257,12 +274,20 @@ class Learner:
         def as_actions(actions: list[Any]) -> torch.Tensor:
             return torch.as_tensor(np.stack([np.ravel(a) for a in actions]), dtype=dtype)
 
-        demos = torch.cat(envs.record_baseline(self.run, episodes, self.keys, as_actions))
-        return demos.select(*self.stored, "demo")
+        controller = self.run.cfg.demonstrations.expert
+        recorded = envs.record_baseline(self.run, episodes, self.keys, as_actions, controller)
+        return torch.cat(recorded).select(*self.stored, "demo")
 
     def pretrain(self, buffer: Any) -> dict[str, float]:
-        """Nothing: DDPGfD learns from its demonstrations beside the collected frames."""
-        return {}
+        """DAgger's rounds (demonstrations.dagger_rounds) on the actor; nothing else: DDPGfD
+        learns from its demonstrations beside the collected frames."""
+        if not self.run.cfg.demonstrations.dagger_rounds:
+            return {}
+        image_dtype = getattr(torch, self.run.cfg.replay_buffer.image_dtype)
+        optimizer = self.optimizers["actor"]
+        return dagger.dagger(
+            self.run, self.actor, self.network, self.keys, self.action, optimizer, image_dtype
+        )
 
     def transitions(self, batch: TensorDictBase) -> TensorDictBase:
         """Returns a batch's transitions, flat, marked as collected (demo = False)."""

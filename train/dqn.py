@@ -429,8 +429,11 @@ class Learner:
         return torch.cat([add_nstep(data, self.keys, gamma, n) for data in recorded])
 
     def pretrain(self, buffer: Any) -> dict[str, float]:
-        """DQfD's pre-training: updates on the demonstrations alone, before any collection."""
+        """DQfD's pre-training: updates on the demonstrations alone, before any collection
+        (none without demonstrations)."""
         parts: dict[str, float] = {}
+        if not buffer.writer.protected:
+            return parts
         for _ in range(self.run.cfg.dqfd.pretrain_updates):
             parts = self.update(buffer.sample(), buffer)
         return parts

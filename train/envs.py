@@ -238,8 +238,10 @@ def record_baseline(
     episodes: int,
     keys: list[str],
     encode: Callable[[list[Any]], torch.Tensor],
+    controller: str = "baseline",
 ) -> list[TensorDict]:
-    """Returns one TensorDict [steps] per episode of the task's baseline controller (demo = True).
+    """Returns one TensorDict [steps] per episode of the task's baseline controller (demo = True),
+    or of its privileged teacher (`controller="teacher"`, mjland.tasks.teacher).
 
     Episode i runs the dm_control env of the recipe (task kwargs and control step) with
     random = seed + 2**29 + i; float64 observations are cast to float32 as in the training
@@ -258,7 +260,8 @@ def record_baseline(
             {**env_cfg.task_kwargs, "random": seed},
             env_cfg.environment_kwargs or None,
         )
-        policy = tasks.baseline(domain, name)
+        make = tasks.teacher if controller == "teacher" else tasks.baseline
+        policy = make(domain, name)
         time_step = env.reset()
         policy.reset(env, seed)
         rows: dict[str, list[Any]] = {"obs": [], "action": [], "next": [], "reward": [], "end": []}

@@ -61,7 +61,8 @@ class Learner(Protocol):
         """Returns baseline transitions to keep in the buffer for good, or None."""
 
     def pretrain(self, buffer: Any) -> dict[str, float]:
-        """Pre-trains on the buffer's demonstrations alone; returns the last update's scalars."""
+        """Pre-trains before any collection (on the buffer's demonstrations alone, or from a
+        teacher); returns the last update's scalars, {} when it did nothing."""
 
     def transitions(self, batch: TensorDictBase) -> TensorDictBase:
         """Returns the replay buffer's rows of a collected batch (flat)."""
@@ -279,24 +280,27 @@ class _Trainer:
             self.extra,
         )
 
-    def add_demonstrations(self) -> None:
-        """Keeps the learner's demonstrations in the buffer for good, then pre-trains on them.
+    def add_demonstrations(self) -> bool:
+        """Keeps the learner's demonstrations in the buffer for good, then pre-trains (on them,
+        or as the learner does); returns whether it pre-trained.
 
         A resumed run whose buffer came back already holds them (and was pre-trained).
         """
         buffer = self.buffer
         if buffer.writer.protected:
-            return
+            return False
         demos = self.learner.demonstrations()
-        if demos is None:
-            return
-        buffer.extend(demos)
-        buffer.writer.protected = len(demos)
+        if demos is not None:
+            buffer.extend(demos)
+            buffer.writer.protected = len(demos)
+        pretrained = False
         if not self.extra.get("pretrained"):
             parts = self.learner.pretrain(buffer)
             if parts:
                 self.logger.log({f"pretrain/{k.split('/')[-1]}": v for k, v in parts.items()}, 0)
+            pretrained = bool(parts)
         self.extra["pretrained"] = True
+        return pretrained
 
 
 def train(run: Run, make_learner: Any, updates: int | None = None) -> dict[str, Any]:
@@ -322,9 +326,11 @@ def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[s
     # (benchmarks/train_speed.py --threads compares).
     torch.set_num_threads(cfg.threads or _DEFAULT_THREADS)
     trainer = _Trainer(run, learner)
-    trainer.add_demonstrations()
+    pretrained = trainer.add_demonstrations()
     buffer, logger = trainer.buffer, trainer.logger
     frames = run.frames
+    if pretrained and getattr(learner, "evaluates_pretraining", False):
+        trainer.evaluate(frames)  # what the pre-training made, kept when no later one beats it
     total_frames = cfg.collector.total_frames
     collector, sync = collect.make_collector(
         run, learner.policy, seed=cfg.seed + frames, total_frames=max(0, total_frames - frames)

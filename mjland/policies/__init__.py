@@ -185,13 +185,19 @@ def checkpoint_path(spec: str, task: str | None = None) -> Path:
 def resolve(spec: str, task: str) -> Policy:
     """Returns the policy named by `spec` for `task` ("domain/task").
 
-    spec: "pid" / "scripted" (the task's baseline), "random", "pretrained" (the shipped
+    spec: "pid" / "scripted" (the task's baseline), "teacher" (the privileged controller of a
+    task that hides its state, e.g. ship_landing/vision), "random", "pretrained" (the shipped
     policy), "pretrained:robust" (the one shipped for randomised dynamics and degraded
     sensing), a checkpoint path (*.safetensors), an exported policy (*.onnx through
     onnxruntime, *.pt TorchScript; mjland.policies.export), or "module:callable".
     """
     if spec in BASELINE_NAMES:
         return tasks.baseline(*tasks.split_name(task))
+    if spec == "teacher":
+        try:
+            return tasks.teacher(*tasks.split_name(task))
+        except ValueError as error:
+            raise PolicyError(str(error)) from None
     if spec == "random":
         return RandomPolicy()
     path = _shipped_file(spec, task)
@@ -204,7 +210,7 @@ def resolve(spec: str, task: str) -> Policy:
     if ":" in spec:
         return _from_module(spec)
     raise PolicyError(
-        f"unknown policy {spec!r}; expected pid, scripted, random, pretrained, "
+        f"unknown policy {spec!r}; expected pid, scripted, teacher, random, pretrained, "
         "pretrained:robust, a checkpoint path (*.safetensors), an exported policy (*.onnx, "
         "*.pt) or module:callable"
     )

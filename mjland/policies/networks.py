@@ -262,6 +262,11 @@ class NetworkPolicy:
         return self._network
 
     @property
+    def keys(self) -> list[str]:
+        """The observation keys the network reads, in its inputs' order."""
+        return list(self._keys)
+
+    @property
     def action(self) -> Mapping[str, Any]:
         """The action section: {"kind": "discrete"} or {"kind": "continuous", "low", "high"}."""
         return self._action

@@ -149,6 +149,7 @@ DOMAIN.add(
         baseline.VisionLandingPID,
         "the full task seen through a downward depth camera and the IMU: no relative fix",
         images=True,
+        teacher=baseline.TeacherLandingPID,
     )
 )
 SUITE = DOMAIN.suite

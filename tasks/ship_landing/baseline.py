@@ -20,7 +20,7 @@ from mjland.tasks.ship_landing.config import (
     VISION_PERIOD,
     VISION_SIZE,
 )
-from mjland.tasks.ship_landing.worlds import MAX_RATES
+from mjland.tasks.ship_landing.worlds import MAX_RATES, observe_full
 
 _GRAVITY = 9.81  # (m/s^2)
 
@@ -395,3 +395,35 @@ class VisionLandingPID(FullLandingPID):
 
     def __call__(self, observation: dict) -> np.ndarray:
         return super().__call__(self._estimate(observation))
+
+
+class TeacherLandingPID(FullLandingPID):
+    """ship_landing/vision's teacher: the full task's cascaded PID on the true relative state,
+    read from the env's physics (privileged: what the camera and IMU do not give), within the
+    vision baseline's gentler tilt and speed limits, so that the deck stays in the belly
+    camera's view along its flights.
+
+    Not a baseline (it sees what the task hides): it labels the states a vision policy visits
+    with the actions to imitate (DAgger: `demonstrations.dagger_rounds` of the DDPG recipes).
+    It ignores the observation it is given and needs a dm_control env (`env.physics`).
+    """
+
+    name = "teacher"
+    _MAX_TILT = VisionLandingPID._MAX_TILT
+    _MAX_VXY = VisionLandingPID._MAX_VXY
+
+    def reset(self, env: Any, seed: int | None) -> None:
+        """Keeps the env whose physics it reads, and clears the PID's state."""
+        super().reset(env, seed)
+        self._physics = env.physics
+        worlds = env.task.worlds
+        self._rotor_act, self._rotor_limit = worlds.airframe.rotor_act, worlds.airframe.max_thrust
+
+    def privileged(self) -> dict[str, np.ndarray]:
+        """Returns the `full` task's observation of the env's state now."""
+        thrust = self._physics.data.act[None, self._rotor_act]
+        full = observe_full(self._physics.sensors(), thrust, self._rotor_limit)
+        return {key: value[0] for key, value in full.items()}
+
+    def __call__(self, observation: dict) -> np.ndarray:
+        return super().__call__(self.privileged())

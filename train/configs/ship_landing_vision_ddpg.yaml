@@ -26,7 +26,9 @@ env:
   environment_kwargs: {control_timestep: 0.1}
   frame_stack: 2
 collector:
-  total_frames: 200000
+  frames_per_batch: 1024
+  total_frames: 24576
+  init_random_frames: 0     # the DAgger actor flies from the first frame
 replay_buffer:
   size: 60000
   batch_size: 128
@@ -40,12 +42,20 @@ network:
     acceleration: 0.1
     depth: 0.05
     rgb: 0.00392156862745098
+exploration:
+  sigma: 0.05
+  sigma_end: 0.02
+  annealing_frames: 24576
 demonstrations:
-  episodes: 50              # baseline episodes kept in the buffer (DDPGfD)
+  expert: teacher           # the full task's PID on the true state flies the demonstrations
+  episodes: 50              # teacher episodes kept in the buffer (DDPGfD)
   bc_weight: 10.0           # behaviour cloning on them
+  dagger_rounds: 12         # DAgger from the teacher before any collection
+  dagger_episodes: 20
+  dagger_updates: 1500
 optim:
   updates_per_batch: 32
 eval:
-  interval: 25000
+  interval: 8192
 logger:
-  checkpoint_interval: 25000
+  checkpoint_interval: 8192
