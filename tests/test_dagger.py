@@ -73,11 +73,13 @@ def test_tasks_without_a_teacher_say_which_have_one(capsys):
     assert len(err) == 1 and "no teacher" in err[0], err
 
 
-def test_a_recipe_asking_for_a_teacher_the_task_lacks_fails_before_training(capsys):
-    argv = ["train", "rocket_gimbal_ddpg", "demonstrations.dagger_rounds=1", "--out", "x"]
+def test_a_recipe_asking_for_a_teacher_the_task_lacks_fails_before_writing(tmp_path, capsys):
+    folder = tmp_path / "run"
+    argv = ["train", "rocket_gimbal_ddpg", "demonstrations.dagger_rounds=1", "--out", str(folder)]
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "demonstrations: rocket/gimbal has no teacher" in err[0], err
+    assert not folder.exists()
 
 
 def test_a_teacher_round_follows_the_teacher_and_an_actor_round_labels_the_actors_states(

@@ -41,13 +41,12 @@ from torchrl.modules import (
 )
 from torchrl.objectives import DDPGLoss, TD3Loss
 
-from mjland import policies, tasks
+from mjland import policies
 from mjland.train import dagger, envs, loop, replay
 from mjland.train.config import (
     Collector,
     ConvTorso,
     Recipe,
-    RecipeError,
     ReplayBuffer,
     Run,
     doc,
@@ -258,11 +257,6 @@ class Learner:
         self.stored = envs.transition_keys(run.task)
         self.sampler = None  # the recipe's replay sampler
         self.evaluates_pretraining = cfg.demonstrations.dagger_rounds > 0
-        if cfg.demonstrations.dagger_rounds or cfg.demonstrations.expert == "teacher":
-            try:
-                tasks.teacher(*tasks.split_name(run.task))
-            except ValueError as error:
-                raise RecipeError(f"demonstrations: {error}") from None
 
     def demonstrations(self) -> TensorDictBase | None:
         """Returns the baseline's episodes (DDPGfD), or None without demonstrations."""

@@ -91,6 +91,11 @@ def check(recipe: Any) -> Any:
             "loss.td3 takes no behaviour cloning (demonstrations.bc_weight must be 0): its "
             "delayed actor updates and twin critics are DDPG's own here"
         )
+    if demonstrations and (demonstrations.dagger_rounds or demonstrations.expert == "teacher"):
+        try:
+            tasks.teacher(*tasks.split_name(recipe.env.task))
+        except ValueError as error:
+            raise RecipeError(f"demonstrations: {error}") from None
     try:
         evaluation.check_arguments(recipe.eval.episodes, recipe.eval.seed)
     except evaluation.EvaluationError as error:
