@@ -11,9 +11,9 @@ import torch
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torchrl.modules import TanhModule
 
-from mjland import cli, policies, tasks
+from mjland import cli, tasks
 from mjland.tasks.ship_landing import baseline
-from mjland.train import dagger, envs, run
+from mjland.train import dagger, run
 from mjland.train.config import Run
 
 _TASK = "ship_landing/vision"
@@ -34,15 +34,6 @@ def _run(tmp_path, overrides=()) -> Run:
         ["env.environment_kwargs={time_limit: 2.0, control_timestep: 0.1}", *overrides],
     )
     return Run("ship_landing_vision_ddpg", cfg, tmp_path, torch.device("cpu"))
-
-
-def _student(frames: int = 2) -> policies.NetworkPolicy:
-    inputs = envs.network_inputs(_TASK, None, frame_stack=frames)
-    cnn = {"channels": [4], "kernels": [8], "strides": [8]}
-    network = policies.build_network({"inputs": inputs, "cnn": cnn, "hidden": [8], "outputs": 4})
-    keys = [entry[0] for entry in inputs]
-    action = {"kind": "continuous", "low": [-1.0] * 4, "high": [1.0] * 4}
-    return policies.NetworkPolicy(network, keys, action, frame_stack=frames)
 
 
 def test_the_teacher_flies_the_vision_task_as_the_pid_flies_the_full_task_it_hides():
@@ -83,13 +74,13 @@ def test_a_recipe_asking_for_a_teacher_the_task_lacks_fails_before_writing(tmp_p
 
 
 def test_a_teacher_round_follows_the_teacher_and_an_actor_round_labels_the_actors_states(
-    tmp_path,
+    tmp_path, tiny_policy
 ):
     """Round 0 flies the teacher's own flight (the same outcome as the teacher evaluated on
     that seed); a later round flies the actor, each of its states labelled with what the
     teacher would do there, not with what the actor did."""
     recipe = _run(tmp_path)
-    student = _student()
+    student = tiny_policy(_TASK, 2)
     labels = dagger.Labels(student.keys, torch.float16)
     own = dagger.fly(recipe, _SEED, student, labels, teacher_flies=True)
     env = tasks.load("ship_landing", "vision", {"random": _SEED, "reward": "scaled"}, _SHORT)
@@ -110,9 +101,9 @@ def test_a_teacher_round_follows_the_teacher_and_an_actor_round_labels_the_actor
     assert np.abs(acted - batch["label"][0].numpy()).max() > 1e-3
 
 
-def test_training_on_the_labels_brings_the_actor_toward_the_teacher(tmp_path):
+def test_training_on_the_labels_brings_the_actor_toward_the_teacher(tmp_path, tiny_policy):
     torch.manual_seed(0)
-    recipe, student = _run(tmp_path), _student()
+    recipe, student = _run(tmp_path), tiny_policy(_TASK, 2)
     labels = dagger.Labels(student.keys, torch.float16)
     dagger.fly(recipe, _SEED, student, labels, teacher_flies=True)
     actor = TensorDictSequential(

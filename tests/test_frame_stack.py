@@ -14,15 +14,6 @@ _FRAMES = 3
 _SEED = 40
 
 
-def _policy(task: str, frames: int) -> policies.NetworkPolicy:
-    inputs = envs.network_inputs(task, None, frame_stack=frames)
-    cnn = {"channels": [4], "kernels": [8], "strides": [8]}
-    network = policies.build_network({"inputs": inputs, "cnn": cnn, "hidden": [8], "outputs": 4})
-    keys = [entry[0] for entry in inputs]
-    action = {"kind": "continuous", "low": [-1.0] * 4, "high": [1.0] * 4}
-    return policies.NetworkPolicy(network, keys, action, frame_stack=frames)
-
-
 @pytest.mark.parametrize(
     ("task", "steps", "limits"),
     [
@@ -33,7 +24,7 @@ def _policy(task: str, frames: int) -> policies.NetworkPolicy:
     ],
 )
 def test_the_policy_stacks_what_the_training_envs_catframes_stacked_across_episodes(
-    task, steps, limits
+    task, steps, limits, tiny_policy
 ):
     """World 0 of the training env (seeded S) and the dm_control env seeded S take the same
     actions over three short episodes: the policy's stacked observations are the env's."""
@@ -51,7 +42,7 @@ def test_the_policy_stacks_what_the_training_envs_catframes_stacked_across_episo
     train_env.close()
 
     env = tasks.load(*tasks.split_name(task), {"random": _SEED}, limits)
-    policy = _policy(task, _FRAMES)
+    policy = tiny_policy(task, _FRAMES)
     time_step, episodes = env.reset(), 1
     policy.reset(env, _SEED)
     for t, (expected, done) in enumerate(stacked):
@@ -71,8 +62,8 @@ def test_the_policy_stacks_what_the_training_envs_catframes_stacked_across_episo
     assert episodes >= 3
 
 
-def test_the_first_observation_of_an_episode_fills_the_stack():
-    policy = _policy("ship_landing/full", 2)
+def test_the_first_observation_of_an_episode_fills_the_stack(tiny_policy):
+    policy = tiny_policy("ship_landing/full", 2)
     env = tasks.load("ship_landing", "full", {"random": 1})
     time_step = env.reset()
     policy.reset(env, 1)
@@ -106,8 +97,8 @@ def test_demonstration_images_are_stacked_as_the_policy_stacks_them(shape):
     np.testing.assert_array_equal(stacked[2][..., -1], values[2].reshape(5, 6, -1)[..., -1])
 
 
-def test_a_policy_of_stacked_frames_refuses_an_env_of_other_shapes():
-    policy = _policy("ship_landing/full", _FRAMES)
+def test_a_policy_of_stacked_frames_refuses_an_env_of_other_shapes(tiny_policy):
+    policy = tiny_policy("ship_landing/full", _FRAMES)
     other = policies.NetworkPolicy(
         policy.network, list(envs.vector_keys("ship_landing/full")), policy.action, frame_stack=2
     )
