@@ -109,6 +109,7 @@ class Demonstrations:
     dagger_rounds: int = doc(0, "DAgger rounds from the task's teacher before training", low=0)
     dagger_episodes: int = doc(20, "episodes flown per DAgger round", low=1)
     dagger_updates: int = doc(1000, "actor updates on the labels after each round", low=0)
+    dagger_lr: float = doc(3e-4, "Adam learning rate of those updates", above=0)
 
 
 @dataclasses.dataclass
@@ -278,7 +279,7 @@ class Learner:
         if not self.run.cfg.demonstrations.dagger_rounds:
             return {}
         image_dtype = getattr(torch, self.run.cfg.replay_buffer.image_dtype)
-        optimizer = self.optimizers["actor"]
+        optimizer = loop.adam(self.actor_params, self.run.cfg.demonstrations.dagger_lr)
         return dagger.dagger(
             self.run, self.actor, self.network, self.keys, self.action, optimizer, image_dtype
         )
