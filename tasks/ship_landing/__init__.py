@@ -75,7 +75,9 @@ between hold the last frame):
 There is no relative position or velocity, and no ship telemetry (deck attitude, heave).
 Baseline: `VisionLandingPID` (tasks/ship_landing/baseline.py), a classical pipeline: the
 deck found in the depth image from the ship's layout and the helideck's touchdown ring in the
-colour image, fed to the `full` task's PID.
+colour image, fed to the `full` task's PID. Teacher (`--policy teacher`, privileged, not a
+baseline): `TeacherLandingPID`, the `full` task's PID on the true relative state read from
+the physics within the baseline's gentler limits, which DAgger recipes imitate.
 
 Wind (`full`, `vision`): a mean of `wind` m/s (None: uniform 0-6 m/s per episode) from a uniform
 direction plus Dryden gusts (mjland.sim.wind), applied through MuJoCo's fluid model every physics
