@@ -160,6 +160,7 @@ def test_card_metrics_agree_to_float_rounding_and_no_further():
             False,
         ),
         ("rocket_gimbal_ddpg", [], "DDPGfD", True),
+        ("ship_landing_vision_ddpg", [], "DAgger, then DDPGfD", True),
         ("rocket_gimbal_ppo", [], "PPO", False),
         ("ship_landing_vertical_sac", [], "SAC", False),
     ],

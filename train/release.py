@@ -150,9 +150,12 @@ def algorithm(config: Mapping[str, Any]) -> dict[str, Any]:
     if config["algorithm"] in ("ppo", "sac"):  # no demonstrations, no variants
         return {"algorithm": config["algorithm"].upper(), "demonstrations": False}
     if config["algorithm"] == "ddpg":
-        demos = int(config.get("demonstrations", {}).get("episodes", 0)) > 0
-        name = "TD3" if config.get("loss", {}).get("td3") else "DDPG"
-        return {"algorithm": name + ("fD" if demos else ""), "demonstrations": demos}
+        demonstrations = config.get("demonstrations", {})
+        demos = int(demonstrations.get("episodes", 0)) > 0
+        name = ("TD3" if config.get("loss", {}).get("td3") else "DDPG") + ("fD" if demos else "")
+        if int(demonstrations.get("dagger_rounds", 0)) > 0:  # a teacher's labels: imitation
+            return {"algorithm": f"DAgger, then {name}", "demonstrations": True}
+        return {"algorithm": name, "demonstrations": demos}
     loss, dqfd = config.get("loss", {}), config.get("dqfd", {})
     demos = bool(dqfd.get("enabled"))
     switches = [
