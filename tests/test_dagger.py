@@ -79,6 +79,7 @@ def test_a_teacher_round_follows_the_teacher_and_an_actor_round_labels_the_actor
     """Round 0 flies the teacher's own flight (the same outcome as the teacher evaluated on
     that seed); a later round flies the actor, each of its states labelled with what the
     teacher would do there, not with what the actor did."""
+    torch.manual_seed(0)
     recipe = _run(tmp_path)
     student = tiny_policy(_TASK, 2)
     labels = dagger.Labels(student.keys, torch.float16)
@@ -93,7 +94,8 @@ def test_a_teacher_round_follows_the_teacher_and_an_actor_round_labels_the_actor
 
     flown = dagger.fly(recipe, _SEED, student, labels, teacher_flies=False)
     batch = labels.sample(4096, torch.Generator().manual_seed(0))
-    assert len(labels) == steps + 20 and flown["reason"] in ("timeout", "crashed", "out_of_bounds")
+    assert steps < len(labels) <= steps + 20  # the actor's flight: at most 20 decisions
+    assert flown["reason"] in ("timeout", "crashed", "out_of_bounds")
     assert batch["depth"].dtype == torch.float32 and batch["depth"].shape[1:] == (64, 64, 2)
     assert batch["rgb"].dtype == torch.uint8 and batch["label"].shape[1:] == (4,)
     # the actor's own actions are not the labels

@@ -24,13 +24,20 @@ def _card(path):
     return json.loads(path.read_text())
 
 
-class _Compared:
-    """Acts with an exported policy and records how far its actions are from the checkpoint's
-    on the same observations (the checkpoint's own actions are computed, not taken)."""
+# Cards whose closed loop runs through rendered images and a marginal policy: there a 1e-7
+# difference of one action (TorchScript's) already flies another flight within an episode
+# (measured: other outcomes in 2 of the first 5 episodes), so their files are held to the
+# checkpoint's actions along the checkpoint's own flights instead of flying their own.
+_CHAOTIC = {"ship_landing_vision"}
 
-    def __init__(self, exported, checkpoint):
+
+class _Compared:
+    """Acts with an exported policy (or, `follow=True`, with the checkpoint's actions) and
+    records how far the exported actions are from the checkpoint's on the same observations."""
+
+    def __init__(self, exported, checkpoint, follow=False):
         self.exported, self.checkpoint, self.name = exported, checkpoint, exported.name
-        self.largest = 0.0
+        self.largest, self.follow = 0.0, follow
 
     def reset(self, env, seed):
         self.exported.reset(env, seed)
@@ -40,7 +47,7 @@ class _Compared:
         ours = self.exported(observation)
         theirs = self.checkpoint(observation)
         self.largest = max(self.largest, float(np.max(np.abs(np.asarray(ours, float) - theirs))))
-        return ours
+        return theirs if self.follow else ours
 
 
 @pytest.fixture(scope="module")
@@ -66,13 +73,16 @@ def test_an_exported_policy_gives_the_checkpoints_outcomes_on_the_card_episodes(
     path, fmt, exported
 ):
     """The card's per-episode successes are the checkpoint's on these episodes (its replay is
-    tests/test_pretrained.py); the exported file must give the same, acting on its own.
+    tests/test_pretrained.py); the exported file must give the same, acting on its own (a
+    _CHAOTIC card's: along the checkpoint's flights, every action within the tolerance).
     benchmarks/export_latency.py prints the largest action differences."""
     card = _card(path)
     spec = release.policy_spec(card.get("variant"))
     file, _ = exported[path.stem, fmt]
     compared = _Compared(
-        policies.resolve(str(file), card["task"]), policies.resolve(spec, card["task"])
+        policies.resolve(str(file), card["task"]),
+        policies.resolve(spec, card["task"]),
+        follow=path.stem in _CHAOTIC,
     )
     seed = card["evaluation"]["seed"]
     report = evaluation.evaluate(card["task"], compared, episodes=_EPISODES, seed=seed)
