@@ -13,6 +13,12 @@
 # the buffer, behaviour cloning weight 10, scaled rewards, 32 updates per 1024 frames, no
 # random frames, Gaussian noise 0.05 -> 0.02. A transition (both steps' stacks, depth as
 # float16) takes 82 kB; the 32,768-transition buffer holds every frame and demonstration.
+# Shipped (seeds 1073741825-27, 31-33 min each beside another run): the best policies land 49,
+# 44 and 45 % of the card's 100 episodes (seed 7; mean 46 %), the vision baseline 36 %, the
+# teacher 91 %; the release shipped the third (its training evaluations were the highest).
+# The first two were best before their first DDPG frame; by the end DDPGfD had lowered them to
+# 28 % and 35 %: the critic, new at that point, pulls the actor off the teacher's labels. The
+# crashes are touchdowns faster than 1 m/s or sliding faster than 0.5 m/s across the deck.
 # Before DAgger: DDPGfD from the vision baseline's own flights landed 0 % at 200k frames with
 # one frame, and 0 % at 25k-100k frames with the stack; cloning those flights alone landed 0 of
 # 20: a cloned policy drifts into states no flight of the expert labels.
