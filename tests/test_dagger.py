@@ -82,7 +82,7 @@ def test_a_teacher_round_follows_the_teacher_and_an_actor_round_labels_the_actor
     torch.manual_seed(0)
     recipe = _run(tmp_path)
     student = tiny_policy(_TASK, 2)
-    labels = dagger.Labels(student.keys, torch.float16)
+    labels = dagger.Labels(student.keys, torch.float16, ["depth"])
     own = dagger.fly(recipe, _SEED, student, labels, teacher_flies=True)
     env = tasks.load("ship_landing", "vision", {"random": _SEED, "reward": "scaled"}, _SHORT)
     teacher, time_step, steps = tasks.teacher("ship_landing", "vision"), env.reset(), 0
@@ -106,7 +106,7 @@ def test_a_teacher_round_follows_the_teacher_and_an_actor_round_labels_the_actor
 def test_training_on_the_labels_brings_the_actor_toward_the_teacher(tmp_path, tiny_policy):
     torch.manual_seed(0)
     recipe, student = _run(tmp_path), tiny_policy(_TASK, 2)
-    labels = dagger.Labels(student.keys, torch.float16)
+    labels = dagger.Labels(student.keys, torch.float16, ["depth"])
     dagger.fly(recipe, _SEED, student, labels, teacher_flies=True)
     actor = TensorDictSequential(
         TensorDictModule(student.network, in_keys=student.keys, out_keys=["param"]),

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import copy
 import sys
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -28,6 +28,7 @@ import torch
 from tensordict import TensorDict
 
 from mjland import policies, tasks
+from mjland.train import envs
 from mjland.train.config import Run
 
 _SEED_OFFSET = 2**29 + 2**28  # (-) DAgger's flights: seed + 2**29 + 2**28 + i
@@ -35,11 +36,14 @@ _SEED_OFFSET = 2**29 + 2**28  # (-) DAgger's flights: seed + 2**29 + 2**28 + i
 
 class Labels:
     """The labelled states so far: each observation key's rows and the teacher's actions,
-    float64 vectors kept as float32 (as the training env casts them), float images in
-    `image_dtype`. Rows added since the last `sample` wait in lists, then join the table."""
+    float64 vectors kept as float32 (as the training env casts them), the float images of
+    `image_keys` (depth) in `image_dtype`, as the replay buffer keeps them. Rows added since
+    the last `sample` wait in lists, then join the table."""
 
-    def __init__(self, keys: list[str], image_dtype: torch.dtype) -> None:
-        self.keys, self.image_dtype = keys, image_dtype
+    def __init__(
+        self, keys: list[str], image_dtype: torch.dtype, image_keys: Sequence[str] = ()
+    ) -> None:
+        self.keys, self.image_dtype, self.image_keys = keys, image_dtype, set(image_keys)
         self._new: dict[str, list[torch.Tensor]] = {key: [] for key in [*keys, "label"]}
         self._table: TensorDict | None = None
 
@@ -53,7 +57,7 @@ class Labels:
             value = torch.as_tensor(np.asarray(observation[key]))
             if value.dtype == torch.float64:
                 value = value.to(torch.float32)
-            if value.dim() >= 2 and value.is_floating_point():  # a float image
+            if key in self.image_keys:
                 value = value.to(self.image_dtype)
             self._new[key].append(value)
         label = torch.as_tensor(np.asarray(action), dtype=torch.float32).reshape(-1)
@@ -68,9 +72,8 @@ class Labels:
             self._new = {key: [] for key in self._new}
         index = torch.randint(len(self), (size,), generator=generator)
         batch = self._table[index]
-        for key in self.keys:
-            if batch[key].dtype == self.image_dtype != torch.float32:
-                batch[key] = batch[key].to(torch.float32)
+        for key in self.image_keys & set(self.keys):
+            batch[key] = batch[key].to(torch.float32)
         return batch
 
 
@@ -83,13 +86,9 @@ def fly(
 ) -> dict[str, Any]:
     """Flies one episode of the recipe's env, the teacher or the student acting, and adds
     every step's state with the teacher's action to `labels`; returns the episode's outcome."""
-    domain, name = tasks.split_name(run.task)
-    env_cfg = run.cfg.env
-    env = tasks.load(
-        domain, name, {**env_cfg.task_kwargs, "random": seed}, env_cfg.environment_kwargs or None
-    )
+    env = envs.recipe_env(run, seed)
     try:
-        teacher = tasks.teacher(domain, name)
+        teacher = tasks.teacher(*tasks.split_name(run.task))
         time_step = env.reset()
         teacher.reset(env, seed)
         student.reset(env, seed)
@@ -145,7 +144,7 @@ def dagger(
     after the first.
     """
     cfg, device = run.cfg.demonstrations, run.device
-    labels = Labels(keys, image_dtype)
+    labels = Labels(keys, image_dtype, envs.float_image_keys(run.task))
     generator = torch.Generator().manual_seed(run.cfg.seed)
     episode, parts = 0, {}
     for round_ in range(cfg.dagger_rounds):

@@ -233,6 +233,17 @@ def env_factory(run: Run, seed: int) -> Callable[[], TransformedEnv]:
     return functools.partial(make_env, run.cfg.env, seed, "cpu")
 
 
+def recipe_env(run: Run, seed: int) -> Any:
+    """Returns the dm_control env of a recipe (its task kwargs and control step), seeded
+    `random = seed`: the env its demonstrations and DAgger's flights are flown in."""
+    env_cfg = run.cfg.env
+    return tasks.load(
+        *tasks.split_name(run.task),
+        {**env_cfg.task_kwargs, "random": seed},
+        env_cfg.environment_kwargs or None,
+    )
+
+
 def record_baseline(
     run: Run,
     episodes: int,
@@ -254,12 +265,7 @@ def record_baseline(
     stacks = {key: env_cfg.frame_stack for key in keys}
     for episode in range(episodes):
         seed = run.cfg.seed + _DEMO_SEED_OFFSET + episode
-        env = tasks.load(
-            domain,
-            name,
-            {**env_cfg.task_kwargs, "random": seed},
-            env_cfg.environment_kwargs or None,
-        )
+        env = recipe_env(run, seed)
         make = tasks.teacher if controller == "teacher" else tasks.baseline
         policy = make(domain, name)
         time_step = env.reset()

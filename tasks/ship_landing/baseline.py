@@ -416,13 +416,12 @@ class TeacherLandingPID(FullLandingPID):
         """Keeps the env whose physics it reads, and clears the PID's state."""
         super().reset(env, seed)
         self._physics = env.physics
-        worlds = env.task.worlds
-        self._rotor_act, self._rotor_limit = worlds.airframe.rotor_act, worlds.airframe.max_thrust
+        self._rotor_act = env.physics.airframe().rotor_act
 
     def privileged(self) -> dict[str, np.ndarray]:
         """Returns the `full` task's observation of the env's state now."""
         thrust = self._physics.data.act[None, self._rotor_act]
-        full = observe_full(self._physics.sensors(), thrust, self._rotor_limit)
+        full = observe_full(self._physics.sensors(), thrust, self._max_thrust)
         return {key: value[0] for key, value in full.items()}
 
     def __call__(self, observation: dict) -> np.ndarray:
