@@ -916,11 +916,15 @@ def test_local_ray_collects_from_two_workers(two_ray_workers):
         k: envs.make_env(ray_run.cfg.env, seed + k * num_envs).reset()["rocket"] for k in range(2)
     }
     assert len(collector.remote_collectors) == 2
-    seen = set()
-    for _ in range(8):
+    # Ray hands over whichever worker's batch is ready first, so a worker whose actor started
+    # late may deliver its first batch after several of the other's.
+    seen, deadline = set(), time.monotonic() + 60.0
+    while time.monotonic() < deadline:
         batch = next(batches)
         assert batch.shape == (num_envs, 64 // num_envs)
         seen |= {k for k, start in starts.items() if torch.equal(batch[:, 0]["rocket"], start)}
+        if seen == {0, 1}:
+            break
     assert seen == {0, 1}
 
 
