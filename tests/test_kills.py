@@ -119,7 +119,7 @@ def test_kills_at_any_moment_lose_and_duplicate_nothing(tmp_path):
     started = time.time()
     process = _start(resume, tmp_path)
     _wait_for_checkpoint(process, run, started)
-    time.sleep(random.Random(0).uniform(0.0, 1.0))
+    time.sleep(random.Random(0).uniform(0.0, 0.25))  # within a batch or two on a fast machine
     process.kill()
     process.wait(timeout=60)
     stops.append(_on_disk(run))

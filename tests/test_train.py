@@ -1139,6 +1139,25 @@ def test_a_run_on_the_per_episode_schedules_checkpoints_and_resumes_them(tmp_pat
     assert cli.main(["train", "--resume", str(tmp_path), "collector.total_frames=256"]) == 0
 
 
+def test_a_stop_signal_during_the_final_evaluation_checkpoints_and_stops(tmp_path, monkeypatch):
+    """SIGTERM while the run evaluates its last frames (past the collection loop) still stops
+    with a checkpoint at those frames and says so, instead of killing the process."""
+    evaluate = loop._Trainer.evaluate
+
+    def signalled(self, frames):
+        if frames >= self.run.cfg.collector.total_frames:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return evaluate(self, frames)
+
+    monkeypatch.setattr(loop._Trainer, "evaluate", signalled)
+    run_dir = tmp_path / "run"
+    overrides = [*_tiny("rocket_gimbal_td3"), "eval.interval=0"]
+    with pytest.raises(loop.Stopped, match="at 192 frames.*all its frames are trained"):
+        run.train("rocket_gimbal_td3", overrides, out=run_dir)
+    _, metadata = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
+    assert metadata["frames"] == 192
+
+
 def test_a_stop_signal_during_updates_waits_for_them_and_checkpoints(tmp_path, monkeypatch):
     """SIGTERM in the middle of an update (where TorchRL's TD3 loss has the target parameters
     swapped into the actor) is held until the batch's updates end, then checkpoints and stops:

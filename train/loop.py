@@ -342,7 +342,7 @@ def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[s
     logger.start()
     stops = _StopSignals()
     try:
-        with stops:
+        with stops:  # until the last checkpoint: a stop during the final evaluation keeps it too
             for batch in collect.batches(collector, cfg.collector.timeout_s):
                 previous = frames
                 with stops.held():  # frames counts a batch once the buffer holds all of it
@@ -369,20 +369,29 @@ def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[s
                 logger.progress(
                     frames, frames - previous, {"loss": parts.get("train/loss", np.nan)}
                 )
+            collect.shutdown(collector)
+            collector = None
+            rates = logger.rates(frames)  # collection + updates, before the final evaluation
+            if evaluated_at != frames:
+                report = trainer.evaluate(frames)
+            logger.log(rates, frames)
+            with stops.held():
+                trainer.checkpoint(frames)
     except KeyboardInterrupt as interrupt:
         trainer.checkpoint(frames)  # keep what was trained: --resume continues from here
         signum = getattr(interrupt, "signal", signal.SIGINT)
+        then = (
+            f"continue with `mjland train --resume {run.dir}`"
+            if frames < total_frames
+            else "all its frames are trained, its last evaluation was not finished"
+        )
         raise Stopped(
             f"stopped by {signal.Signals(signum).name} at {frames} frames, after a checkpoint: "
-            f"continue with `mjland train --resume {run.dir}`",
+            + then,
             signum,
         ) from None
     finally:
-        collect.shutdown(collector)
-    rates = logger.rates(frames)  # collection + updates, before the final evaluation
-    if evaluated_at != frames:
-        report = trainer.evaluate(frames)
-    logger.log(rates, frames)
-    trainer.checkpoint(frames)
+        if collector is not None:
+            collect.shutdown(collector)
     logger.close()
     return {"frames": frames, **rates, "eval": report, "updates": logger.updates}
