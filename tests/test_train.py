@@ -952,7 +952,9 @@ def test_a_run_whose_ray_worker_died_fails_in_bounded_time_and_resumes_to_a_poli
 
     monkeypatch.setattr(collect, "batches", batches_then_a_worker_dies)
     run_dir = tmp_path / "run"
-    recipe = ["rocket_discrete_dqn", *_tiny("rocket_discrete_dqn"), "collector.total_frames=384"]
+    # Enough frames that the living worker's batches cannot finish the run before the dead
+    # worker's failure surfaces.
+    recipe = ["rocket_discrete_dqn", *_tiny("rocket_discrete_dqn"), "collector.total_frames=1024"]
     ray_backend = ["collector.backend=ray", "collector.num_workers=2", "collector.timeout_s=60.0"]
     started = time.monotonic()
     status = cli.main(["train", *recipe, *ray_backend, "--out", str(run_dir)])
@@ -960,12 +962,12 @@ def test_a_run_whose_ray_worker_died_fails_in_bounded_time_and_resumes_to_a_poli
     assert status == 1 and "Ray collection failed: a worker " in err[-1]
     assert time.monotonic() - started < 120.0
     _, saved = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
-    assert 128 <= saved["frames"] < 384  # batches in flight may land after the kill
+    assert 128 <= saved["frames"] < 1024  # batches in flight may land after the kill
     monkeypatch.setattr(collect, "batches", original)
     assert cli.main(["train", "--resume", str(run_dir)]) == 0  # on the Ray backend again
     _, finished = policies.load_checkpoint(run_dir / "checkpoint.safetensors")
     _, buffer = policies.load_checkpoint(run_dir / "buffer.safetensors")
-    assert finished["frames"] == buffer["length"] == 384
+    assert finished["frames"] == buffer["length"] == 1024
     assert finished["recipe"]["collector"]["backend"] == "ray"
     policy = policies.resolve(str(run_dir / "policy.safetensors"), "rocket/discrete")
     assert int(policy({"rocket": np.zeros(6), "pad": np.zeros(2)})) in range(4)
