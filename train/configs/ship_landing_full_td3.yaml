@@ -17,6 +17,10 @@
 # across four sittings, 12k frames/min alone): evaluations 0 % to 625k frames, 20-65 % from
 # 800k, 30-75 % over 1.6-2M; its best policy (1.9M frames) lands 75 % (66-83 %) of the card's
 # episodes, touching down after 5.8 s. Not shipped: 90 % not reached.
+# Waiting made cheaper instead (same seed, stopped at 1.0-1.1M frames): step_cost 0.0005 and
+# crash_grading 0.25, at gamma 0.998 and at 0.995: evaluations 0-5 % throughout, their returns
+# falling from -0.7 to -1.1 as the episodes lengthened (hovering, then crashing). The graded
+# crash is what these runs learn to land from.
 algorithm: ddpg
 env:
   task: ship_landing/full
