@@ -383,7 +383,7 @@ def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[s
         then = (
             f"continue with `mjland train --resume {run.dir}`"
             if frames < total_frames
-            else "all its frames are trained, its last evaluation was not finished"
+            else "all its frames are trained (its policy is in the run folder)"
         )
         raise Stopped(
             f"stopped by {signal.Signals(signum).name} at {frames} frames, after a checkpoint: "
