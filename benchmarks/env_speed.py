@@ -16,7 +16,8 @@ since the engine runs slower between task logic than in mujoco.batch's tight loo
 
 Part 3, the intercept tasks (one action is a second of flight: 100 physics steps, each with
 the pursuer's rotor controller in the task logic): actions/s of the batched env at N = 64,
-rendering included for depth, beside mujoco.batch stepping the same worlds without the logic.
+rendering included for depth, beside mujoco.batch stepping the same worlds without the logic,
+each over at least 4 s whatever `--seconds` says.
 
 Part 4 prints the throughput targets, each with its ratio (>= 1 meets it): one world
 through dm_env and Gymnasium at >= 10k steps/s on ship_landing/vertical and rocket/discrete,
@@ -64,6 +65,9 @@ TASKS = (
 )
 INTERCEPT_WORLDS = 64
 INTERCEPT_TARGETS = {"intercept/state": 1_000, "intercept/depth": 300}  # (actions/s) at N = 64
+# (s) the least the intercept part measures for: a batched step is 64 actions of a second of
+# flight each, so one second holds only 4-6 steps, the first with resets (25 % low that way)
+INTERCEPT_MIN_SECONDS = 4.0
 
 
 def _rate(step, seconds: float, warmup: int = 50, block: int = 100) -> float:
@@ -245,7 +249,7 @@ def intercept_part(seconds: float, results: dict, selected: list) -> None:
         return
     print()
     print(f"{'task':24} {'loop':26} {'actions/s':>10} {'x engine':>9}")
-    n = INTERCEPT_WORLDS
+    n, seconds = INTERCEPT_WORLDS, max(seconds, INTERCEPT_MIN_SECONDS)
     for name in selected:
         domain, task = name.split("/")
         env = BatchedEnv(domain, task, n, seed=0)
