@@ -21,6 +21,10 @@
 # crash_grading 0.25, at gamma 0.998 and at 0.995: evaluations 0-5 % throughout, their returns
 # falling from -0.7 to -1.1 as the episodes lengthened (hovering, then crashing). The graded
 # crash is what these runs learn to land from.
+# Seeds 1074741824 and 1075741824 on a faster machine (2M frames in 44 min each, two runs at
+# once): evaluations 0-5 % to 0.9M / 0.8M frames, then 35-85 % and 60-80 %; their best
+# policies (1.78M / 1.70M frames) land 74 % (65-82 %) and 73 % (64-81 %) of the card's
+# episodes.
 algorithm: ddpg
 env:
   task: ship_landing/full
