@@ -343,34 +343,35 @@ def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[s
     stops = _StopSignals()
     try:
         with stops:  # until the last checkpoint: a stop during the final evaluation keeps it too
-            for batch in collect.batches(collector, cfg.collector.timeout_s):
-                previous = frames
-                with stops.held():  # frames counts a batch once the buffer holds all of it
-                    buffer.extend(learner.transitions(batch))
-                    exploration = learner.explored(batch.numel())
-                    frames += batch.numel()
-                replay.anneal_beta(buffer, cfg.replay_buffer, frames / total_frames)
-                logger.log(logger.episodes(batch), frames)
-                if frames >= warmup and len(buffer) >= cfg.replay_buffer.batch_size:
-                    # Held too: TorchRL's losses swap target parameters into the networks
-                    # for part of an update, and a stop raised in there leaves them swapped
-                    # (tensordict then fails with an error of its own instead of Stopped).
-                    with stops.held():
-                        for _ in range(updates or cfg.optim.updates_per_batch):
-                            parts = learner.update(buffer.sample(), buffer)
-                            logger.updates += 1
-                        sync()
-                    check_finite(parts, frames, run)
-                logger.log({**parts, **exploration}, frames)
-                if due(frames, previous, cfg.eval.interval):
-                    report, evaluated_at = trainer.evaluate(frames), frames
-                if due(frames, previous, cfg.logger.checkpoint_interval):
-                    trainer.checkpoint(frames)
-                logger.progress(
-                    frames, frames - previous, {"loss": parts.get("train/loss", np.nan)}
-                )
-            collect.shutdown(collector)
-            collector = None
+            try:  # the collector lives as long as the loop
+                for batch in collect.batches(collector, cfg.collector.timeout_s):
+                    previous = frames
+                    with stops.held():  # frames counts a batch once the buffer holds all of it
+                        buffer.extend(learner.transitions(batch))
+                        exploration = learner.explored(batch.numel())
+                        frames += batch.numel()
+                    replay.anneal_beta(buffer, cfg.replay_buffer, frames / total_frames)
+                    logger.log(logger.episodes(batch), frames)
+                    if frames >= warmup and len(buffer) >= cfg.replay_buffer.batch_size:
+                        # Held too: TorchRL's losses swap target parameters into the networks
+                        # for part of an update, and a stop raised in there leaves them swapped
+                        # (tensordict then fails with an error of its own instead of Stopped).
+                        with stops.held():
+                            for _ in range(updates or cfg.optim.updates_per_batch):
+                                parts = learner.update(buffer.sample(), buffer)
+                                logger.updates += 1
+                            sync()
+                        check_finite(parts, frames, run)
+                    logger.log({**parts, **exploration}, frames)
+                    if due(frames, previous, cfg.eval.interval):
+                        report, evaluated_at = trainer.evaluate(frames), frames
+                    if due(frames, previous, cfg.logger.checkpoint_interval):
+                        trainer.checkpoint(frames)
+                    logger.progress(
+                        frames, frames - previous, {"loss": parts.get("train/loss", np.nan)}
+                    )
+            finally:
+                collect.shutdown(collector)
             rates = logger.rates(frames)  # collection + updates, before the final evaluation
             if evaluated_at != frames:
                 report = trainer.evaluate(frames)
@@ -390,8 +391,5 @@ def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[s
             + then,
             signum,
         ) from None
-    finally:
-        if collector is not None:
-            collect.shutdown(collector)
     logger.close()
     return {"frames": frames, **rates, "eval": report, "updates": logger.updates}
