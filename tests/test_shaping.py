@@ -145,3 +145,35 @@ def test_crash_grading_changes_only_a_crashs_terminal_reward(domain, task, kwarg
     assert 0.0 < excess < 2.0  # a near miss: some of the penalty comes back
     back = 0.5 * (1.0 - excess / 2.0)
     assert graded[-1] - plain[-1] == pytest.approx(back, abs=1e-12)
+
+
+def _pid_episode(touchdown_shaping):
+    """The full task's PID landing under reward=potential: its rewards and clearances."""
+    options = {"random": 5, "sea_state": 4, "reward": "potential", "discount": 1.0}
+    env = tasks.load("ship_landing", "full", {**options, "touchdown_shaping": touchdown_shaping})
+    pilot = tasks.baseline("ship_landing", "full")
+    time_step = env.reset()
+    pilot.reset(env, options["random"])
+    rewards, clearances = [], [float(time_step.observation["relative_height"][0])]
+    while not time_step.last():
+        time_step = env.step(pilot(time_step.observation))
+        rewards.append(float(time_step.reward))
+        clearances.append(float(time_step.observation["relative_height"][0]))
+    outcome = env.task.outcome(env.physics)
+    env.close()
+    return np.array(rewards), np.array(clearances), outcome
+
+
+def test_touchdown_shaping_changes_the_shaping_only_near_the_deck():
+    """The same PID landing with and without touchdown_shaping: the same outcome, the same
+    reward at every step that starts and ends more than 3 m above the deck, a different one
+    below, and the same total (both telescope from the same start to the same landing)."""
+    plain, clearances, outcome = _pid_episode(False)
+    near, near_clearances, near_outcome = _pid_episode(True)
+    assert outcome == near_outcome and outcome["reason"] == "landed"
+    np.testing.assert_array_equal(clearances, near_clearances)
+    high = (clearances[:-1] > 3.0) & (clearances[1:] > 3.0)
+    assert high.sum() > 10 and (~high).sum() > 10
+    np.testing.assert_array_equal(plain[high], near[high])
+    assert not np.allclose(plain[~high], near[~high])
+    assert plain.sum() == pytest.approx(near.sum(), abs=1e-9)

@@ -68,6 +68,12 @@ class Config:
     discount: float = shaping.discount_option()
     step_cost: float = shaping.step_cost_option()
     crash_grading: float = shaping.crash_grading_option()
+    touchdown_shaping: bool = options.option(
+        False,
+        "reward=potential (free flight): below 3 m, measure drift, offset and tilt against the "
+        "landing limits (tilt from the deck's normal), so the shaping asks for a clean touchdown",
+        options.Values(bool),
+    )
     wind: float | None = options.option(
         None,
         "mean wind in m/s; None draws 0-6 m/s per episode",

@@ -76,6 +76,10 @@ _POTENTIAL_TILT = 30.0  # (deg)
 _PROFILE_TOUCHDOWN = 0.5  # (m/s) the glide profile's approach speed at the deck
 _PROFILE_SLOPE = 0.6  # (1/s) its rise per metre of clearance
 _PROFILE_MAX = 3.5  # (m/s) its cap, high up
+# touchdown_shaping: below this clearance the free-flight terms blend, linearly in clearance,
+# from the scales above to the landing limits', reaching the limits at the deck.
+_TOUCHDOWN_BLEND = 3.0  # (m) the clearance the PID holds until it is over the deck
+_TOUCHDOWN_OFFSET = 1.5  # (m) half the deck's radius: the feet stay on the deck past it
 _POTENTIAL_WEIGHTS = {  # (-) each sums to 1, so Phi lies within (-1, 0]
     "vertical": {"height": 0.5, "speed": 0.5},
     "full": {"height": 0.3, "speed": 0.3, "offset": 0.2, "drift": 0.1, "tilt": 0.1},
@@ -260,13 +264,18 @@ def reward(
     return shaped / _SCALE if kind == "scaled" else shaped
 
 
-def potential(sensors: Mapping[str, np.ndarray], free_flight: bool) -> np.ndarray:
+def potential(
+    sensors: Mapping[str, np.ndarray], free_flight: bool, touchdown: bool = False
+) -> np.ndarray:
     """Returns the shaping potential Phi (N,) of reward=potential, within (-1, 0]: 0 on the
     deck at the glide profile's speed, nearer -1 the farther the state is from a landing.
 
     Each term is a distance over its scale, saturated and weighted (shaping.saturated).
     The approach speed is compared with a glide profile: 0.5 m/s at the deck, rising 0.6 m/s
     per metre of clearance up to 3.5 m/s (about 6 s down from 15 m; the PID takes 8.9 s).
+    With `touchdown` (touchdown_shaping), below 3 m the drift, offset and tilt terms blend
+    into the same quantities over the landing limits (drift over 0.5 m/s, offset over 1.5 m,
+    tilt from the deck's normal over 10 deg), which they reach at the deck.
     """
     clearance = np.maximum(relative_height(sensors), 0.0)
     relative = sensors["linear_velocity"] - deck_point_velocity(sensors)
@@ -276,11 +285,26 @@ def potential(sensors: Mapping[str, np.ndarray], free_flight: bool) -> np.ndarra
         "speed": np.abs(-relative[:, 2] - profile) / _POTENTIAL_SPEED,
     }
     if free_flight:
-        offset = sensors["position"][:, :2] - sensors["deck_position"][:, :2]
-        cos_tilt = np.clip(rotations.z_axis(sensors["orientation"])[:, 2], -1.0, 1.0)
-        terms["offset"] = rotations.norm(offset, axis=1) / _POTENTIAL_OFFSET
-        terms["drift"] = rotations.norm(relative[:, :2], axis=1) / _POTENTIAL_SPEED
-        terms["tilt"] = np.degrees(np.arccos(cos_tilt)) / _POTENTIAL_TILT
+        offset = rotations.norm(
+            sensors["position"][:, :2] - sensors["deck_position"][:, :2], axis=1
+        )
+        drift = rotations.norm(relative[:, :2], axis=1)
+        body_z = rotations.z_axis(sensors["orientation"])
+        tilt = np.degrees(np.arccos(np.clip(body_z[:, 2], -1.0, 1.0)))
+        terms["offset"] = offset / _POTENTIAL_OFFSET
+        terms["drift"] = drift / _POTENTIAL_SPEED
+        terms["tilt"] = tilt / _POTENTIAL_TILT
+        if touchdown:
+            normal = rotations.z_axis(sensors["deck_orientation"])
+            cos_deck = np.clip(np.sum(normal * body_z, axis=1), -1.0, 1.0)
+            near = {
+                "offset": offset / _TOUCHDOWN_OFFSET,
+                "drift": drift / _LANDING_VXY,
+                "tilt": np.degrees(np.arccos(cos_deck)) / _LANDING_TILT,
+            }
+            high = np.clip(clearance / _TOUCHDOWN_BLEND, 0.0, 1.0)
+            for name, value in near.items():
+                terms[name] = high * terms[name] + (1.0 - high) * value
     return shaping.saturated(terms, _POTENTIAL_WEIGHTS["full" if free_flight else "vertical"])
 
 
@@ -493,7 +517,9 @@ class ShipLandingWorlds(base.Worlds):
         """Turns actions (N, 1) or (N, 4) in [-1, 1] into rotor or rate-loop commands."""
         if self.shaper is not None:
             sensors = self.index.layout.split(sim.sensordata)
-            self.shaper.start(potential(sensors, self.config.free_flight))
+            self.shaper.start(
+                potential(sensors, self.config.free_flight, self.config.touchdown_shaping)
+            )
         action = np.clip(np.asarray(action, float).reshape(self.num_worlds, -1), -1.0, 1.0)
         collective = self.airframe.max_thrust * (action[:, 0] + 1.0) / 2.0
         if self.config.free_flight:
@@ -569,7 +595,7 @@ class ShipLandingWorlds(base.Worlds):
         self.reason[undecided & out_of_bounds(sensors)] = base.REASON_INDEX["out_of_bounds"]
         self.just_ended = was_running & ~self.running()
         if self.shaper is not None:
-            phi = potential(sensors, self.config.free_flight)
+            phi = potential(sensors, self.config.free_flight, self.config.touchdown_shaping)
             self.shaper.finish(phi, self.running(), was_running)
 
     def observe(self, sim: base.SimArrays) -> dict[str, np.ndarray]:
