@@ -26,6 +26,7 @@ from mjland.tasks.intercept.config import (
 _OBSTACLE_REGION = 14.0  # (m) obstacle centres lie within +-14 m in x and y
 SPAWN_CLEARANCE = 2.5  # (m) horizontal gap from any obstacle to either spawn and the target path
 _OBSTACLE_GAP = 1.5  # (m) least gap between the footprints of two obstacles
+_BOUND_MARGIN = 1e-6  # (m) slack on the footprint bound that skips an exact distance
 HIDDEN_OBSTACLE = np.array([0.0, 0.0, -100.0])  # (m) where unused obstacles wait, under the floor
 
 # Spawns. Nominal: the paper's Model-1 (target 8 m ahead, 5 m up), with small noise.
@@ -255,25 +256,32 @@ def _draw_obstacles(
     active = np.zeros(total, bool)
     footprint = np.hypot(pool.half_size[:, 0], pool.half_size[:, 1])  # circumscribed radius
     for j in random.permutation(total)[:count]:
+        # Horizontal gaps: measure at the obstacle's mid-height.
+        half_height = pool.half_size[j, 2]
+        flat = keep_clear.copy()
+        flat[:, 2] = half_height
         for _ in range(40):
             xy = random.uniform(-_OBSTACLE_REGION, _OBSTACLE_REGION, 2)
             angle = 0.0 if pool.round[j] else random.uniform(0.0, np.pi)
-            candidate = ObstacleLayout(
-                centre=np.array([[[xy[0], xy[1], pool.half_size[j, 2]]]]),
-                yaw=np.array([[angle]]),
-                half_size=pool.half_size[None, j : j + 1],
-                round=pool.round[None, j : j + 1],
-                active=np.ones((1, 1), bool),
-            )
-            # Horizontal gaps: measure at the obstacle's mid-height.
-            flat = keep_clear.copy()
-            flat[:, 2] = pool.half_size[j, 2]
-            if obstacle_distance(flat[None], candidate).min() < SPAWN_CLEARANCE:
-                continue
+            middle = np.array([xy[0], xy[1], half_height])
+            # No point comes nearer the obstacle than its distance from the centre less the
+            # footprint: only a candidate that bound does not clear (with a margin far above
+            # rounding) needs the exact distance.
+            bound = np.hypot(flat[:, 0] - xy[0], flat[:, 1] - xy[1]).min() - footprint[j]
+            if bound < SPAWN_CLEARANCE + _BOUND_MARGIN:
+                candidate = ObstacleLayout(
+                    centre=middle[None, None],
+                    yaw=np.array([[angle]]),
+                    half_size=pool.half_size[None, j : j + 1],
+                    round=pool.round[None, j : j + 1],
+                    active=np.ones((1, 1), bool),
+                )
+                if obstacle_distance(flat[None], candidate).min() < SPAWN_CLEARANCE:
+                    continue
             gaps = np.hypot(*(centre[active, :2] - xy).T) - footprint[active] - footprint[j]
             if np.any(gaps < _OBSTACLE_GAP):
                 continue
-            centre[j], yaw[j], active[j] = candidate.centre[0, 0], angle, True
+            centre[j], yaw[j], active[j] = middle, angle, True
             break
     return ObstacleLayout(
         centre=centre[None],
