@@ -1,9 +1,11 @@
 # ship_landing/full with DDPG: 6-DoF landing through the body-rate loop ([collective, roll
 # rate, pitch rate, yaw rate]), pitching and rolling deck, wind and gusts.
 # Trained as DDPGfD: the actor acts every 0.04 s (each action held for two of the task's
-# 0.02 s steps, as the shipped policy does), scaled rewards, inputs scaled to order one, and
+# 0.02 s steps, as its released policy did), scaled rewards, inputs scaled to order one, and
 # 50 PID episodes seed the buffer with behaviour cloning (weight 10, no Q filter: with it
-# the critic rated the actor above every demonstration).
+# the critic rated the actor above every demonstration). Its last release landed 69 % of the
+# card's episodes (3 seeds 67 / 37 / 69 %); ship_landing_full_td3, without demonstrations,
+# replaced it.
 algorithm: ddpg
 env:
   task: ship_landing/full

@@ -24,7 +24,13 @@
 # Seeds 1074741824 and 1075741824 on a faster machine (2M frames in 44 min each, two runs at
 # once): evaluations 0-5 % to 0.9M / 0.8M frames, then 35-85 % and 60-80 %; their best
 # policies (1.78M / 1.70M frames) land 74 % (65-82 %) and 73 % (64-81 %) of the card's
-# episodes.
+# episodes. Seed 1073741824 rerun with them (the same code): 68 % (58-76 %). These three are
+# ship_landing/full's card (mean 72 %, sd 3 %); 90 % is not reached: the crashes are
+# touchdowns sliding over 0.5 m/s relative to the deck or with a foot off it (the policy lands
+# 1.6 m from the centre on average, the PID 0.1 m), most at sea states 5-6.
+# touchdown_shaping: true (drift, offset and tilt priced at the landing limits below 3 m),
+# same seed: evaluations 45-75 % from 0.7M frames, best policy 66 % of the card's episodes:
+# no better.
 algorithm: ddpg
 env:
   task: ship_landing/full
