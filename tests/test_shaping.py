@@ -147,7 +147,7 @@ def test_crash_grading_changes_only_a_crashs_terminal_reward(domain, task, kwarg
     assert graded[-1] - plain[-1] == pytest.approx(back, abs=1e-12)
 
 
-def _pid_episode(touchdown_shaping):
+def _pid_episode(touchdown_shaping=0.0):
     """The full task's PID landing under reward=potential: its rewards and clearances."""
     options = {"random": 5, "sea_state": 4, "reward": "potential", "discount": 1.0}
     env = tasks.load("ship_landing", "full", {**options, "touchdown_shaping": touchdown_shaping})
@@ -165,11 +165,11 @@ def _pid_episode(touchdown_shaping):
 
 
 def test_touchdown_shaping_changes_the_shaping_only_near_the_deck():
-    """The same PID landing with and without touchdown_shaping: the same outcome, the same
+    """The same PID landing with and without touchdown_shaping=3: the same outcome, the same
     reward at every step that starts and ends more than 3 m above the deck, a different one
     below, and the same total (both telescope from the same start to the same landing)."""
-    plain, clearances, outcome = _pid_episode(False)
-    near, near_clearances, near_outcome = _pid_episode(True)
+    plain, clearances, outcome = _pid_episode()
+    near, near_clearances, near_outcome = _pid_episode(touchdown_shaping=3.0)
     assert outcome == near_outcome and outcome["reason"] == "landed"
     np.testing.assert_array_equal(clearances, near_clearances)
     high = (clearances[:-1] > 3.0) & (clearances[1:] > 3.0)

@@ -68,11 +68,12 @@ class Config:
     discount: float = shaping.discount_option()
     step_cost: float = shaping.step_cost_option()
     crash_grading: float = shaping.crash_grading_option()
-    touchdown_shaping: bool = options.option(
-        False,
-        "reward=potential (free flight): below 3 m, measure drift, offset and tilt against the "
-        "landing limits (tilt from the deck's normal), so the shaping asks for a clean touchdown",
-        options.Values(bool),
+    touchdown_shaping: float = options.option(
+        0.0,
+        "reward=potential (free flight): below this clearance in m, measure drift, offset and "
+        "tilt more and more against the landing limits (tilt from the deck's normal), fully at "
+        "the deck, so the shaping asks for a clean touchdown (0: off; 3: from the PID's hold)",
+        options.Values(float, 0.0, 30.0),
     )
     wind: float | None = options.option(
         None,

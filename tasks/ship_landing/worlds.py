@@ -76,9 +76,8 @@ _POTENTIAL_TILT = 30.0  # (deg)
 _PROFILE_TOUCHDOWN = 0.5  # (m/s) the glide profile's approach speed at the deck
 _PROFILE_SLOPE = 0.6  # (1/s) its rise per metre of clearance
 _PROFILE_MAX = 3.5  # (m/s) its cap, high up
-# touchdown_shaping: below this clearance the free-flight terms blend, linearly in clearance,
+# touchdown_shaping h: below clearance h the free-flight terms blend, linearly in clearance,
 # from the scales above to the landing limits', reaching the limits at the deck.
-_TOUCHDOWN_BLEND = 3.0  # (m) the clearance the PID holds until it is over the deck
 _TOUCHDOWN_OFFSET = 1.5  # (m) half the deck's radius: the feet stay on the deck past it
 _POTENTIAL_WEIGHTS = {  # (-) each sums to 1, so Phi lies within (-1, 0]
     "vertical": {"height": 0.5, "speed": 0.5},
@@ -265,7 +264,7 @@ def reward(
 
 
 def potential(
-    sensors: Mapping[str, np.ndarray], free_flight: bool, touchdown: bool = False
+    sensors: Mapping[str, np.ndarray], free_flight: bool, touchdown: float = 0.0
 ) -> np.ndarray:
     """Returns the shaping potential Phi (N,) of reward=potential, within (-1, 0]: 0 on the
     deck at the glide profile's speed, nearer -1 the farther the state is from a landing.
@@ -273,9 +272,9 @@ def potential(
     Each term is a distance over its scale, saturated and weighted (shaping.saturated).
     The approach speed is compared with a glide profile: 0.5 m/s at the deck, rising 0.6 m/s
     per metre of clearance up to 3.5 m/s (about 6 s down from 15 m; the PID takes 8.9 s).
-    With `touchdown` (touchdown_shaping), below 3 m the drift, offset and tilt terms blend
-    into the same quantities over the landing limits (drift over 0.5 m/s, offset over 1.5 m,
-    tilt from the deck's normal over 10 deg), which they reach at the deck.
+    With `touchdown` h > 0 (touchdown_shaping), below h metres the drift, offset and tilt
+    terms blend into the same quantities over the landing limits (drift over 0.5 m/s, offset
+    over 1.5 m, tilt from the deck's normal over 10 deg), which they reach at the deck.
     """
     clearance = np.maximum(relative_height(sensors), 0.0)
     relative = sensors["linear_velocity"] - deck_point_velocity(sensors)
@@ -294,7 +293,7 @@ def potential(
         terms["offset"] = offset / _POTENTIAL_OFFSET
         terms["drift"] = drift / _POTENTIAL_SPEED
         terms["tilt"] = tilt / _POTENTIAL_TILT
-        if touchdown:
+        if touchdown > 0.0:
             normal = rotations.z_axis(sensors["deck_orientation"])
             cos_deck = np.clip(np.sum(normal * body_z, axis=1), -1.0, 1.0)
             near = {
@@ -302,7 +301,7 @@ def potential(
                 "drift": drift / _LANDING_VXY,
                 "tilt": np.degrees(np.arccos(cos_deck)) / _LANDING_TILT,
             }
-            high = np.clip(clearance / _TOUCHDOWN_BLEND, 0.0, 1.0)
+            high = np.clip(clearance / touchdown, 0.0, 1.0)
             for name, value in near.items():
                 terms[name] = high * terms[name] + (1.0 - high) * value
     return shaping.saturated(terms, _POTENTIAL_WEIGHTS["full" if free_flight else "vertical"])

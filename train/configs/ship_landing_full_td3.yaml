@@ -28,7 +28,7 @@
 # ship_landing/full's card (mean 72 %, sd 3 %); 90 % is not reached: the crashes are
 # touchdowns sliding over 0.5 m/s relative to the deck or with a foot off it (the policy lands
 # 1.6 m from the centre on average, the PID 0.1 m), most at sea states 5-6.
-# touchdown_shaping: true (drift, offset and tilt priced at the landing limits below 3 m),
+# touchdown_shaping: 3 (drift, offset and tilt priced at the landing limits below 3 m),
 # same seed: evaluations 45-75 % from 0.7M frames, best policy 66 % of the card's episodes:
 # no better.
 algorithm: ddpg
