@@ -315,6 +315,18 @@ def test_runs_keep_their_best_policy_by_the_eval_seeds(tmp_path, capsys):
     assert walls == sorted(walls) and len(walls) == len(rates)
 
 
+def test_an_override_below_a_mapping_sets_one_entry_and_keeps_the_others():
+    _, cfg = run.load_recipe("ship_landing_full_td3", ["env.task_kwargs.step_cost=0.001"])
+    _, base = run.load_recipe("ship_landing_full_td3")
+    assert cfg.env.task_kwargs == {**base.env.task_kwargs, "step_cost": 0.001}
+    _, cfg = run.load_recipe("ship_landing_full_td3", ["env.task_kwargs={sea_state: 3}"])
+    assert cfg.env.task_kwargs == {"sea_state": 3}  # the whole mapping still replaces it
+    with pytest.raises(RecipeError, match="unknown recipe key env.task_kwargs.a.b"):
+        run.load_recipe("ship_landing_full_td3", ["env.task_kwargs.a.b=1"])
+    with pytest.raises(RecipeError, match="unknown recipe key collector.total_frames.x"):
+        run.load_recipe("ship_landing_full_td3", ["collector.total_frames.x=1"])
+
+
 def test_input_scales_enter_the_network_spec_and_bad_ones_are_refused():
     inputs = envs.network_inputs("rocket/discrete", {"rocket": [1, 2, 3, 4, 5, 6], "pad": 0.5})
     assert dict((key, scale) for key, _, scale in inputs) == {

@@ -339,7 +339,11 @@ def field_docs(cls: type, prefix: str = "") -> dict[str, str]:
 
 
 def apply_overrides(recipe: Any, overrides: Sequence[str]) -> Any:
-    """Returns a copy of the recipe with `section.key=value` overrides applied."""
+    """Returns a copy of the recipe with `section.key=value` overrides applied.
+
+    A key below a mapping field sets one entry of it and keeps the others
+    (`env.task_kwargs.step_cost=0.001`).
+    """
     data = to_mapping(recipe)
     known = field_docs(type(recipe))
     for pair in overrides:
@@ -348,6 +352,10 @@ def apply_overrides(recipe: Any, overrides: Sequence[str]) -> Any:
             raise RecipeError(
                 f"overrides are KEY=VALUE (e.g. collector.total_frames=1000), got {pair!r}"
             )
+        field, entry = _mapping_entry(data, known, name)
+        if entry:
+            _mapping_of(data, field)[entry] = _parse(name, text)
+            continue
         if name not in known:
             section_name = name.rpartition(".")[0]
             siblings = [k for k in known if k.rpartition(".")[0] == section_name]
@@ -356,16 +364,35 @@ def apply_overrides(recipe: Any, overrides: Sequence[str]) -> Any:
             where = f" in {section_name}" if section_name else ""
             keys = siblings
             raise RecipeError(f"unknown recipe key {name}; known{where}: {', '.join(keys)}")
-        try:
-            value = yaml.safe_load(text)
-        except yaml.YAMLError:
-            raise RecipeError(f"{name}: cannot parse value {text!r}") from None
         *sections, key = name.split(".")
-        target = data
-        for part in sections:
-            target = target[part]
-        target[key] = value
+        _mapping_of(data, ".".join(sections))[key] = _parse(name, text)
     return from_mapping(type(recipe), data)
+
+
+def _parse(name: str, text: str) -> Any:
+    """Returns an override's value read as YAML; RecipeError naming the key if it is not."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        raise RecipeError(f"{name}: cannot parse value {text!r}") from None
+
+
+def _mapping_of(data: dict, path: str) -> dict:
+    """Returns the nested mapping of `data` at a dotted path ("" is `data` itself)."""
+    for part in filter(None, path.split(".")):
+        data = data[part]
+    return data
+
+
+def _mapping_entry(data: dict, known: Mapping[str, str], name: str) -> tuple[str, str]:
+    """Splits `name` into a mapping field of the recipe and one entry of it
+    ("env.task_kwargs", "step_cost"); ("", "") when `name` is not below a mapping field."""
+    for field in known:
+        if name.startswith(f"{field}.") and isinstance(_mapping_of(data, field), dict):
+            entry = name.removeprefix(f"{field}.")
+            if "." not in entry:
+                return field, entry
+    return "", ""
 
 
 @dataclasses.dataclass
