@@ -31,6 +31,12 @@
 # touchdown_shaping: 3 (drift, offset and tilt priced at the landing limits below 3 m),
 # same seed: evaluations 45-75 % from 0.7M frames, best policy 66 % of the card's episodes:
 # no better.
+# Three more trials, none of them finished (two machine restarts ended them): actions held
+# 0.04 s with gamma 0.998 and a cost of 0.0008 a step (the same horizon in steps of the
+# deck's faster sampling): evaluations 0 % to 825k frames; touchdown_shaping 15 (the offset
+# and drift priced through the whole descent): 0 % to 726k frames; the shipped policy's run
+# (seed 1074741824) extended to 4M frames: evaluations 75-85 % over 3.0-3.45M frames, 20
+# episodes each, ended before its best policy met the card's episodes.
 algorithm: ddpg
 env:
   task: ship_landing/full
