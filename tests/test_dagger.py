@@ -13,7 +13,7 @@ from torchrl.modules import TanhModule
 
 from mjland import cli, tasks
 from mjland.tasks.ship_landing import baseline
-from mjland.train import dagger, run
+from mjland.train import dagger, ddpg, run
 from mjland.train.config import Run
 
 _TASK = "ship_landing/vision"
@@ -123,6 +123,25 @@ def test_training_on_the_labels_brings_the_actor_toward_the_teacher(tmp_path, ti
     optimizer = torch.optim.Adam(student.network.parameters(), lr=1e-3)
     dagger.train_actor(actor, optimizer, labels, 200, 64, torch.Generator().manual_seed(0), "cpu")
     assert error() < 0.5 * before
+
+
+def test_ddpg_starts_its_target_actor_from_what_dagger_made(tmp_path):
+    """After DAgger the target actor holds the trained actor's weights, so DDPG's first value
+    targets bootstrap from the policy DAgger made, not from the random initial one."""
+    torch.manual_seed(0)
+    overrides = [
+        "demonstrations.dagger_rounds=1",
+        "demonstrations.dagger_episodes=1",
+        "demonstrations.dagger_updates=3",
+    ]
+    learner = ddpg.Learner(_run(tmp_path, overrides))
+    loss = learner.loss
+    initial = loss.actor_network_params.detach().clone()
+    assert (loss.target_actor_network_params == initial).all()
+    learner.pretrain(None)
+    trained = loss.actor_network_params.detach()
+    assert not (trained == initial).all()  # DAgger's updates moved the actor
+    assert (loss.target_actor_network_params == trained).all()
 
 
 def test_the_recipe_runs_dagger_before_its_first_frame_and_evaluates_what_it_made(tmp_path):

@@ -42,7 +42,7 @@ from torchrl.modules import (
 from torchrl.objectives import DDPGLoss, TD3Loss
 
 from mjland import policies
-from mjland.train import dagger, envs, loop, replay
+from mjland.train import checkpoints, dagger, envs, loop, replay
 from mjland.train.config import (
     Collector,
     ConvTorso,
@@ -280,9 +280,13 @@ class Learner:
             return {}
         image_dtype = getattr(torch, self.run.cfg.replay_buffer.image_dtype)
         optimizer = loop.adam(self.actor_params, self.run.cfg.demonstrations.dagger_lr)
-        return dagger.dagger(
+        parts = dagger.dagger(
             self.run, self.actor, self.network, self.keys, self.action, optimizer, image_dtype
         )
+        # The target actor starts from what DAgger made, as --init-from's networks do: left at
+        # the random initial weights, DDPG's first value targets would bootstrap from them.
+        checkpoints.copy_to_targets(self.loss)
+        return parts
 
     def transitions(self, batch: TensorDictBase) -> TensorDictBase:
         """Returns a batch's transitions, flat, marked as collected (demo = False)."""
