@@ -98,9 +98,13 @@ def test_a_teacher_round_follows_the_teacher_and_an_actor_round_labels_the_actor
     assert flown["reason"] in ("timeout", "crashed", "out_of_bounds")
     assert batch["depth"].dtype == torch.float32 and batch["depth"].shape[1:] == (64, 64, 2)
     assert batch["rgb"].dtype == torch.uint8 and batch["label"].shape[1:] == (4,)
-    # the actor's own actions are not the labels
-    acted = student.act({k: batch[k][0].numpy() for k in labels.keys})
-    assert np.abs(acted - batch["label"][0].numpy()).max() > 1e-3
+    # every state of the actor's flight is labelled with the teacher's action, not its own
+    actor_only = dagger.Labels(student.keys, torch.float16, ["depth"])
+    dagger.fly(recipe, _SEED, student, actor_only, teacher_flies=False)
+    rows = actor_only.sample(4 * len(actor_only), torch.Generator().manual_seed(0))
+    for i in range(rows.shape[0]):
+        acted = student.act({k: rows[k][i].numpy() for k in actor_only.keys})
+        assert np.abs(acted - rows["label"][i].numpy()).max() > 1e-3
 
 
 def test_training_on_the_labels_brings_the_actor_toward_the_teacher(tmp_path, tiny_policy):
@@ -112,12 +116,13 @@ def test_training_on_the_labels_brings_the_actor_toward_the_teacher(tmp_path, ti
         TensorDictModule(student.network, in_keys=student.keys, out_keys=["param"]),
         TanhModule(in_keys=["param"], out_keys=["action"], low=-1.0, high=1.0),
     )
-    held_out = labels.sample(256, torch.Generator().manual_seed(1))
+    # states from the labels the actor trains on: this measures the fit to them
+    fitted = labels.sample(256, torch.Generator().manual_seed(1))
 
     def error() -> float:
         with torch.no_grad():
-            action = actor(held_out.select(*student.keys))["action"]
-        return float((action - held_out["label"]).pow(2).sum(dim=-1).mean())
+            action = actor(fitted.select(*student.keys))["action"]
+        return float((action - fitted["label"]).pow(2).sum(dim=-1).mean())
 
     before = error()
     optimizer = torch.optim.Adam(student.network.parameters(), lr=1e-3)
@@ -170,5 +175,7 @@ def test_the_recipe_runs_dagger_before_its_first_frame_and_evaluates_what_it_mad
     def rows(name):
         return [(int(s), float(v)) for s, v in csv.reader((scalars / f"{name}.csv").open())]
 
-    assert rows("pretrain/dagger_labels") == [(0, 40.0)]  # two flights of 20 decisions
+    # the teacher's flight of 20 decisions, then the actor's of at most 20
+    ((step, count),) = rows("pretrain/dagger_labels")
+    assert step == 0 and 20 < count <= 40
     assert [step for step, _ in rows("eval/success_rate")] == [0, 32]

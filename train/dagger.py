@@ -64,7 +64,8 @@ class Labels:
         self._new["label"].append(label)
 
     def sample(self, size: int, generator: torch.Generator) -> TensorDict:
-        """Returns `size` labelled states drawn uniformly with replacement (images as float32)."""
+        """Returns `size` labelled states drawn uniformly with replacement (the float images of
+        `image_keys` as float32)."""
         if self._new["label"]:
             count = len(self._new["label"])
             rows = TensorDict({k: torch.stack(v) for k, v in self._new.items()}, batch_size=[count])
