@@ -37,6 +37,12 @@
 # and drift priced through the whole descent): 0 % to 726k frames; the shipped policy's run
 # (seed 1074741824) extended to 4M frames: evaluations 75-85 % over 3.0-3.45M frames, 20
 # episodes each, ended before its best policy met the card's episodes.
+# Waiting at half the price, step_cost 0.001 (crash grading 0.75 kept), the shipped run's seed
+# 1074741824 on the Zen 3 machine (2M frames in 68 min beside other runs): evaluations 0-5 % to
+# 1.0M frames, 35-60 % at 1.05-1.1M, 75-90 % over 1.8-2M; its best policy (training
+# evaluations) lands 83 % (74-89 %) of the card's 100 episodes and its last 85 % (77-91 %),
+# the shipped policy 74 %; still 3-4 of 12 at sea state 6, 7-8 of 13 at 5. The same with crash
+# grading 0.5 as well: 0-5 % to 540k frames, stopped there for another run.
 algorithm: ddpg
 env:
   task: ship_landing/full

@@ -19,6 +19,10 @@
 # The first two were best before their first DDPG frame; by the end DDPGfD had lowered them to
 # 28 % and 35 %: the critic, new at that point, pulls the actor off the teacher's labels. The
 # crashes are touchdowns faster than 1 m/s or sliding faster than 0.5 m/s across the deck.
+# These runs' DDPG phase started its target actor at the random initial weights; since then it
+# starts from DAgger's actor. Seed 1073741825 again with that (54 min here beside two runs):
+# evaluations 35 / 35 / 40 / 10 % at 0 / 8k / 16k / 24.6k frames; its best by them (16k frames)
+# lands 27 % of the card's episodes: on this seed the target was not what pulled it off.
 # Before DAgger: DDPGfD from the vision baseline's own flights landed 0 % at 200k frames with
 # one frame, and 0 % at 25k-100k frames with the stack; cloning those flights alone landed 0 of
 # 20: a cloned policy drifts into states no flight of the expert labels.
