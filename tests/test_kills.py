@@ -158,3 +158,37 @@ def test_kills_at_any_moment_lose_and_duplicate_nothing(tmp_path):
         steps = [int(line.split(",")[0]) for line in log.read_text().splitlines()]
         assert steps == sorted(set(steps)), log.name  # resumes cut the rows past a checkpoint
     assert os.path.getsize(run / "policy.safetensors") > 0
+
+
+# Runs `mjland train` SIGTERMing itself as the baseline's demonstrations start: a stop before
+# the first collected frame, when the run has no checkpoint yet.
+_STOPPED_BEFORE_FRAMES = textwrap.dedent(
+    """
+    import os, signal, sys, time
+    from mjland import cli
+    from mjland.train import envs
+
+    def record_baseline(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(10)
+        raise SystemExit("SIGTERM did not stop the run")
+
+    envs.record_baseline = record_baseline
+    sys.exit(cli.main(sys.argv[1:]))
+    """
+)
+
+
+def test_a_stop_before_the_first_frame_says_in_one_line_that_there_is_nothing_to_resume(
+    tmp_path,
+):
+    run = tmp_path / "run"
+    argv = ["train", *RECIPE, "demonstrations.episodes=2", "--out", str(run)]
+    command = [sys.executable, "-c", _STOPPED_BEFORE_FRAMES, *argv]
+    done = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 128 + signal.SIGTERM, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert "Traceback" not in done.stderr
+    assert lines[-1].startswith("mjland: stopped by SIGTERM before the first collected frame")
+    assert f"no checkpoint yet, start it again (--out {run})" in lines[-1]
+    assert not (run / "checkpoint.safetensors").exists()

@@ -326,11 +326,25 @@ def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[s
     # (benchmarks/train_speed.py --threads compares).
     torch.set_num_threads(cfg.threads or _DEFAULT_THREADS)
     trainer = _Trainer(run, learner)
-    pretrained = trainer.add_demonstrations()
-    buffer, logger = trainer.buffer, trainer.logger
     frames = run.frames
-    if pretrained and getattr(learner, "evaluates_pretraining", False):
-        trainer.evaluate(frames)  # what the pre-training made, kept when no later one beats it
+    try:
+        with _StopSignals():  # before the first checkpoint: a stop ends the run with one line
+            pretrained = trainer.add_demonstrations()
+            if pretrained and getattr(learner, "evaluates_pretraining", False):
+                trainer.evaluate(frames)  # what it made, kept when no later one beats it
+    except KeyboardInterrupt as interrupt:  # demonstrations, pre-training: nothing to keep yet
+        signum = getattr(interrupt, "signal", signal.SIGINT)
+        then = (
+            f"its last checkpoint stands: continue with `mjland train --resume {run.dir}`"
+            if (run.dir / "checkpoint.safetensors").exists()
+            else f"no checkpoint yet, start it again (--out {run.dir})"
+        )
+        raise Stopped(
+            f"stopped by {signal.Signals(signum).name} before the first collected frame "
+            f"(demonstrations or pre-training): {then}",
+            signum,
+        ) from None
+    buffer, logger = trainer.buffer, trainer.logger
     total_frames = cfg.collector.total_frames
     collector, sync = collect.make_collector(
         run, learner.policy, seed=cfg.seed + frames, total_frames=max(0, total_frames - frames)
