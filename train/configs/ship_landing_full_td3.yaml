@@ -43,6 +43,10 @@
 # evaluations) lands 83 % (74-89 %) of the card's 100 episodes and its last 85 % (77-91 %),
 # the shipped policy 74 %; still 3-4 of 12 at sea state 6, 7-8 of 13 at 5. The same with crash
 # grading 0.5 as well: 0-5 % to 540k frames, stopped there for another run.
+# Seed 1075741824 at step_cost 0.001 (2M frames in 65 min, mostly alone): evaluations 0-10 % to
+# 0.9M frames, 45-85 % from 1.0M; its best policy (1.58M frames) lands 77 % (68-84 %) of the
+# card's episodes (that seed at 0.002: 73 %), its last 68 %. Two seeds at 0.001: 83 and 77 %,
+# against 74 and 73 % at 0.002; still short of 90 %, 2 of 12 at sea state 6.
 algorithm: ddpg
 env:
   task: ship_landing/full
