@@ -328,11 +328,11 @@ def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[s
     trainer = _Trainer(run, learner)
     frames = run.frames
     try:
-        with _StopSignals():  # before the first checkpoint: a stop ends the run with one line
+        with _StopSignals():  # before the first collected frame: a stop ends the run in one line
             pretrained = trainer.add_demonstrations()
             if pretrained and getattr(learner, "evaluates_pretraining", False):
                 trainer.evaluate(frames)  # what it made, kept when no later one beats it
-    except KeyboardInterrupt as interrupt:  # demonstrations, pre-training: nothing to keep yet
+    except KeyboardInterrupt as interrupt:  # nothing since the last checkpoint (if any) to keep
         signum = getattr(interrupt, "signal", signal.SIGINT)
         then = (
             f"its last checkpoint stands: continue with `mjland train --resume {run.dir}`"
