@@ -85,6 +85,7 @@ nav:
       - reference/mjland.tasks.dynamics.md
       - reference/mjland.tasks.sensing.md
       - reference/mjland.tasks.shaping.md
+      - reference/mjland.envs.worlds.md
       - reference/mjland.envs.batch.md
       - reference/mjland.envs.gymnasium_env.md
       - reference/mjland.envs.torchrl_env.md

@@ -1,7 +1,7 @@
 """Memory: bytes per world of the batched env, and bytes per transition of the replay buffers
 of the image tasks.
 
-Part 1, per task: the resident memory a process gains building mjland.envs.batch.WorldBatch
+Part 1, per task: the resident memory a process gains building mjland.envs.worlds.WorldBatch
 of N worlds, resetting them and stepping 10 control steps, for N = 256 and 1024 (each in a
 fresh process, so one measurement's allocations do not hide another's), divided by N; and the
 marginal bytes per world between the two, which leaves out what every batch pays once (the
@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from mjland import tasks
-from mjland.envs.batch import WorldBatch
+from mjland.envs.worlds import WorldBatch
 from mjland.train import envs, run
 
 TASKS = tasks.vector_tasks()

@@ -39,7 +39,8 @@ import numpy as np
 
 import mjland
 from mjland import tasks
-from mjland.envs.batch import BatchedEnv, WorldBatch
+from mjland.envs.batch import BatchedEnv
+from mjland.envs.worlds import WorldBatch
 
 IMAGE_TASK = ("intercept", "depth")
 

@@ -4,7 +4,7 @@ A domain is a package `mjland.tasks.<domain>` with a `DOMAIN` (a `declarations.D
 Config (every task keyword argument declared once, as a dataclass field: mjland.tasks.options),
 its `Worlds` (the task logic over arrays with a leading world axis N), its Physics, its
 compiled model and one `Variant` per task. The dm_control task (mjland.tasks.single_world)
-runs one world of that logic; the batched env (mjland.envs.batch) runs N worlds of the very
+runs one world of that logic; the batched worlds (mjland.envs.worlds) run N worlds of the very
 same methods, through the same `physics_steps` loop, so world i of a batch seeded S replays
 the dm_control env seeded S + i bit for bit.
 

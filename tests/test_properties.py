@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mjland import render, tasks
-from mjland.envs.batch import WorldBatch
+from mjland.envs.worlds import WorldBatch
 
 _SETTINGS = settings(
     max_examples=8,

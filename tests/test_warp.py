@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from mjland import tasks
-from mjland.envs.batch import WorldBatch
+from mjland.envs.worlds import WorldBatch
 from mjland.tasks import base
 
 _HAS_WARP = all(importlib.util.find_spec(name) for name in ("warp", "mujoco_warp"))

@@ -11,7 +11,7 @@ from gymnasium import spaces
 from gymnasium.vector.utils import batch_space
 
 from mjland import tasks
-from mjland.envs.batch import WorldBatch
+from mjland.envs.worlds import WorldBatch
 from mjland.render import Renderer
 
 _NAMESPACE = "mjland"

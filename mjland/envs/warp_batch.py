@@ -1,4 +1,4 @@
-"""MuJoCo Warp behind the part of mujoco.batch.Batch that mjland.envs.batch.WorldBatch uses.
+"""MuJoCo Warp behind the part of mujoco.batch.Batch that mjland.envs.worlds.WorldBatch uses.
 
 `WarpBatch(model, nsim, device)` holds N worlds in one mujoco_warp Model / Data pair and
 offers what the batched env calls on a `mujoco.batch.Batch`: `bind(name)` (per-world state

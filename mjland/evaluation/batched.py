@@ -1,7 +1,7 @@
 """The evaluation protocol on many worlds at once: the same report, episode for episode.
 
 Episode i of an evaluation seeded S is world i of a mujoco.batch seeded S (world i replays the
-dm_control env seeded S + i bit for bit, mjland.envs.batch). Each world gets its own copy of
+dm_control env seeded S + i bit for bit, mjland.envs.worlds). Each world gets its own copy of
 the policy, called with that world's observation alone, exactly as `mjland.evaluate` calls
 it, so the report equals `evaluate`'s except for its wall time. Policies that read nothing but
 the specs at reset qualify (networks, random; `batchable`); the baselines read the dm_control
@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from mjland import policies, tasks
-from mjland.envs.batch import WorldBatch
+from mjland.envs.worlds import WorldBatch
 from mjland.evaluation import protocol
 from mjland.tasks.single_world import fresh_observation
 
