@@ -5,6 +5,10 @@ value out of range, a missing or corrupt file, an output path of the wrong kind)
 line on stderr and exits with status 2, without a traceback. A run that cannot go on (a file
 that cannot be written, a Ray worker that died, an exception raised by the user's own policy
 code) prints one line and exits with status 1. MJLAND_DEBUG=1 shows the traceback instead.
+
+The parser, `mjland tasks` and the checks of the arguments need no torch: each command imports
+the torch-side layers (evaluation, policies, train: about 5 s of torch, tensordict and TorchRL
+imports) when it runs, so `mjland --help` and a mistyped option answer at once.
 """
 
 from __future__ import annotations
@@ -16,34 +20,35 @@ import os
 import signal
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
 import yaml
 
-from mjland import evaluation, policies, render, tasks
+from mjland import render, tasks
 from mjland.envs.gymnasium_env import gym_id
-from mjland.evaluation import EvaluationError, reproduce, suite
-from mjland.policies import PolicyCodeError, PolicyError
 from mjland.render import RenderBackendError
 from mjland.sim.files import WriteError
-from mjland.train import run as training
-from mjland.train.config import RecipeError, TrainingError
-from mjland.train.loop import Stopped
 
 _USAGE_ERROR = 2  # exit status for bad input
 _RUN_ERROR = 1  # exit status for a run that could not go on
 _REGRESSION = 3  # exit status of `suite --compare` when a cell's intervals no longer overlap
-_BAD_INPUT = (
-    EvaluationError,
-    FileNotFoundError,
-    PolicyError,
-    RecipeError,
-    RenderBackendError,
-    tasks.TaskError,
+# The errors a command reports in one line, with the modules that define them. Those of the
+# torch-side layers are looked up only in the modules a command has loaded (`_loaded`): a
+# class whose module never loaded cannot have been raised, and looking it up loads nothing.
+_BAD_INPUT = (FileNotFoundError, RenderBackendError, tasks.TaskError)
+_BAD_INPUT_LOADED = (
+    ("mjland.evaluation.protocol", "EvaluationError"),
+    ("mjland.policies.checkpoints", "PolicyError"),
+    ("mjland.train.config", "RecipeError"),
 )
-_RUN_FAILED = (PolicyCodeError, TrainingError, WriteError)
+_RUN_FAILED = (WriteError,)
+_RUN_FAILED_LOADED = (
+    ("mjland.policies", "PolicyCodeError"),
+    ("mjland.train.config", "TrainingError"),
+)
+_STOPPED_LOADED = (("mjland.train.loop", "Stopped"),)  # training checkpointed, then stopped
 _EPILOG = """\
 exit status: 0 done, 1 the run could not go on (a write failed, a Ray worker died, the
 policy's own code raised), 2 bad input (one line on stderr, no traceback), 3 `suite
@@ -56,6 +61,44 @@ import path."""
 
 class UsageError(Exception):
     """Bad input from the user; reported as one line and exit status 2."""
+
+
+def _loaded(classes: Sequence[tuple[str, str]]) -> tuple[type[BaseException], ...]:
+    """Returns the classes (module, class name) whose modules have been imported."""
+    return tuple(getattr(sys.modules[m], name) for m, name in classes if m in sys.modules)
+
+
+class _Choices:
+    """An argument's choices, read from a torch-side module when argparse first checks or
+    shows them (that command's parsing or help), not whenever the parser is built. Its
+    argument needs a metavar: argparse formats one from the choices when it is added."""
+
+    def __init__(self, names: Callable[[], Iterable[str]]) -> None:
+        self._names = names
+        self._read: list[str] | None = None
+
+    def _list(self) -> list[str]:
+        if self._read is None:
+            self._read = sorted(self._names())
+        return self._read
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._list())
+
+    def __contains__(self, value: object) -> bool:
+        return value in self._list()
+
+
+def _papers() -> Iterable[str]:
+    from mjland.evaluation import reproduce  # torch-side: loaded on use (module docstring)
+
+    return reproduce.PAPERS
+
+
+def _export_formats() -> Iterable[str]:
+    from mjland.policies import export  # torch-side: loaded on use (module docstring)
+
+    return export.FORMATS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -138,6 +181,8 @@ def _cmd_tasks(args: argparse.Namespace) -> int:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
+    from mjland import evaluation  # torch-side: loaded when the command runs (module docstring)
+
     evaluation.check_arguments(args.episodes, args.seed)
     if args.out:
         _output(args.out, "--out", (".json", ""))
@@ -167,6 +212,10 @@ def _names(value: str | None) -> list[str] | None:
 
 
 def _cmd_suite(args: argparse.Namespace) -> int:
+    from mjland import evaluation  # torch-side: loaded when the command runs (module docstring)
+    from mjland.evaluation import suite  # (the same)
+
+    args.seed = suite.CARD_SEED if args.seed is None else args.seed
     old = suite.load_suite(args.compare) if args.compare else None
     if args.results:
         if not args.compare:
@@ -209,6 +258,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.train and args.quick:
         raise UsageError("--train and --quick are two budgets: give one")
     mode = "train" if args.train else "quick" if args.quick else "committed"
+    from mjland.evaluation import reproduce  # torch-side: loaded when the command runs
+    from mjland.train import run as training  # (the module docstring says why)
+
     out = _output(args.out or Path("results") / "reproduce" / args.paper, "--out", ("",))
     report = reproduce.reproduce(
         args.paper,
@@ -225,6 +277,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
+    from mjland import evaluation, policies  # torch-side: loaded when the command runs
+
     domain, name = tasks.split_name(args.task)
     _output(args.out, "--out", (".mp4", ".gif"))
     if args.still:
@@ -293,6 +347,8 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    from mjland import policies  # torch-side: loaded when the command runs (module docstring)
+
     _output(args.out, "--out", (policies.export.FORMATS[args.format],))
     if args.task is not None:
         tasks.split_name(args.task)
@@ -326,6 +382,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
         if args.resume is not None:
             raise UsageError("--init-from starts a new run; a resumed run keeps its own networks")
         overrides.append(f"init_from={json.dumps(str(args.init_from))}")
+    from mjland.train import run as training  # torch-side: loaded when the command runs
+
     summary = training.train(recipe, overrides, resume=args.resume, out=args.out)
     report = summary["eval"]
     print(
@@ -390,7 +448,9 @@ def build_parser() -> argparse.ArgumentParser:
     table.add_argument("--conditions", help="comma-separated condition names (default: all)")
     table.add_argument("--episodes", type=int, default=100, help="episodes per cell")
     table.add_argument(
-        "--seed", type=int, default=suite.CARD_SEED, help="episode i uses random = seed + i"
+        "--seed",
+        type=int,
+        help="episode i uses random = seed + i (default: the seed of the shipped cards)",
     )
     table.add_argument("--out", type=Path, default=Path("suite"), help="output folder")
     table.add_argument(
@@ -414,7 +474,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(report.md, report.json, PNGs), each published number beside mjland's. By default "
         "from the shipped policies and committed training logs (minutes).",
     )
-    paper.add_argument("paper", choices=sorted(reproduce.PAPERS))
+    paper.add_argument("paper", metavar="PAPER", choices=_Choices(_papers), help="%(choices)s")
     paper.add_argument("--out", type=Path, help="report folder (default results/reproduce/PAPER)")
     paper.add_argument(
         "--train", action="store_true", help="rerun every training with its recipe's budget"
@@ -465,7 +525,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="a checkpoint (*.safetensors), a run folder, or pretrained / pretrained:robust "
         "with --task",
     )
-    exporter.add_argument("--format", required=True, choices=sorted(policies.export.FORMATS))
+    exporter.add_argument(
+        "--format",
+        required=True,
+        metavar="FORMAT",
+        choices=_Choices(_export_formats),
+        help="%(choices)s",
+    )
     exporter.add_argument("--out", type=Path, required=True, help="FILE.onnx or FILE.pt")
     exporter.add_argument("--task", help="DOMAIN/TASK (needed for pretrained)")
     return parser
@@ -503,10 +569,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = _parse(argv)
         return _COMMANDS[args.command](args)
-    except Stopped as stop:  # training checkpointed before stopping
-        print(f"mjland: {stop}", file=sys.stderr)
-        return 128 + stop.signal
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
+        if isinstance(stop, _loaded(_STOPPED_LOADED)):  # training checkpointed, then stopped
+            print(f"mjland: {stop}", file=sys.stderr)
+            return 128 + stop.signal
         return 128 + signal.SIGINT
     except BrokenPipeError:
         # The reader went away (`mjland eval ... | head`): stop quietly, as Unix tools do.
@@ -517,9 +583,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as error:
         if os.environ.get("MJLAND_DEBUG"):
             raise
-        if isinstance(error, _BAD_INPUT):
+        if isinstance(error, _BAD_INPUT + _loaded(_BAD_INPUT_LOADED)):
             return _fail(str(error), _USAGE_ERROR)
-        if isinstance(error, _RUN_FAILED):
+        if isinstance(error, _RUN_FAILED + _loaded(_RUN_FAILED_LOADED)):
             return _fail(str(error), _RUN_ERROR)
         kind = type(error).__name__
         return _fail(

@@ -49,6 +49,45 @@ def test_eval_prints_success_interval_and_metrics_and_writes_report(capsys, tmp_
     assert out.with_suffix(".md").is_file() and out.with_suffix(".png").stat().st_size > 1000
 
 
+_WITHOUT_TORCH = """
+import sys
+import gymnasium
+import mjland
+from mjland import cli
+for argv in {argvs!r}:
+    try:
+        status = cli.main(argv)
+    except SystemExit as exit:  # argparse's --help
+        status = exit.code
+    print(argv, status, file=sys.stderr)
+env = gymnasium.make("mjland/RocketDiscrete-v0")
+env.reset(seed=0)
+env.step(env.action_space.sample())
+loaded = sorted(m for m in sys.modules if m.split(".")[0] in ("torch", "tensordict", "torchrl"))
+print(loaded[:5])
+"""
+
+
+def test_help_tasks_bad_arguments_and_gymnasium_need_no_torch():
+    # torch, tensordict and TorchRL take seconds to import: the help, `tasks`, a mistyped
+    # option and a Gymnasium user's env do without them.
+    argvs = [["--help"], ["eval", "--help"], ["train", "--help"], ["tasks"], ["eval", "--bad"]]
+    result = subprocess.run(
+        [sys.executable, "-c", _WITHOUT_TORCH.format(argvs=argvs)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip().splitlines()[-1] == "[]", result.stdout[-2000:]
+    statuses = [line.rsplit(" ", 1)[1] for line in result.stderr.splitlines() if "] " in line]
+    assert statuses == ["0", "0", "0", "0", "2"], result.stderr
+    # and torch comes when a command that needs it runs
+    probe = "import sys, mjland; mjland.evaluate; print('torch' in sys.modules)"
+    loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert loaded.stdout.strip() == "True", loaded.stderr
+
+
 def test_console_script_reports_bad_input_without_a_traceback():
     result = subprocess.run(
         [sys.executable, "-m", "mjland.cli", "eval", "ship_landing/nope"],

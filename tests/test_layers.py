@@ -28,6 +28,9 @@ _LAZY = (
     "mujoco_warp",
 )
 _SOURCES = ("mjland", "tasks", "train", "models")
+# The command line imports the torch-side layers inside the commands that use them, so that
+# its help, `mjland tasks` and its argument checks answer without loading torch.
+_DEFERRED = {"mjland/cli.py": ("mjland.evaluation", "mjland.policies", "mjland.train")}
 
 
 def _installed_layout(folder: Path) -> Path:
@@ -64,8 +67,8 @@ def _function_imports(path: Path) -> list[tuple[int, str]]:
             for node in ast.walk(function):
                 if isinstance(node, ast.Import):
                     found += [(node.lineno, alias.name) for alias in node.names]
-                elif isinstance(node, ast.ImportFrom):
-                    found.append((node.lineno, node.module or ""))
+                elif isinstance(node, ast.ImportFrom):  # each name: from mjland import train
+                    found += [(node.lineno, f"{node.module}.{alias.name}") for alias in node.names]
     return found
 
 
@@ -74,8 +77,9 @@ def test_imports_sit_at_the_top_except_optional_ones(source):
     offenders = []
     for path in sorted((ROOT / source).rglob("*.py")):
         lines = path.read_text().splitlines()
+        deferred = _DEFERRED.get(str(path.relative_to(ROOT)), ())
         for line, module in _function_imports(path):
-            lazy = module.startswith(_LAZY)
+            lazy = module.startswith(_LAZY + deferred)
             explained = "#" in lines[line - 1] or "#" in lines[line - 2]
             if not (lazy and explained):
                 offenders.append(f"{path.relative_to(ROOT)}:{line} imports {module}")
