@@ -168,3 +168,32 @@ def test_card_metrics_agree_to_float_rounding_and_no_further():
 def test_a_card_names_its_algorithm(recipe, overrides, name, demos):
     _, cfg = run.load_recipe(recipe, overrides)
     assert release.algorithm(config.to_mapping(cfg)) == {"algorithm": name, "demonstrations": demos}
+
+
+def test_a_new_release_re_evaluates_the_shipped_policys_row_of_the_variant_card(
+    tmp_path, monkeypatch
+):
+    card = _card(release.PRETRAINED / "rocket_gimbal_robust.json")
+    card["evaluation"].update(episodes=3, seed=7)  # three of the card's episodes
+    card["robustness"]["success"]["pretrained"] = {"stale": True}
+    (tmp_path / "rocket_gimbal_robust.json").write_text(json.dumps(card))
+    monkeypatch.setattr(release, "PRETRAINED", tmp_path)
+    shipped = policies.resolve("pretrained", "rocket/gimbal")
+    nominal = evaluation.evaluate("rocket/gimbal", shipped, episodes=3, seed=7)
+
+    assert release.refresh_robustness("rocket/discrete", nominal) == []  # no variant card
+    assert release.refresh_robustness("rocket/gimbal", nominal) == ["rocket_gimbal_robust"]
+    refreshed = _card(tmp_path / "rocket_gimbal_robust.json")
+    randomised = evaluation.evaluate(
+        "rocket/gimbal",
+        shipped,
+        episodes=3,
+        seed=7,
+        task_kwargs=dict(card["robustness"]["task_kwargs"]),
+    )
+    row = refreshed["robustness"]["success"]["pretrained"]
+    assert row["nominal"]["success_rate"] == nominal["success_rate"]
+    assert row["randomised"]["success_rate"] == randomised["success_rate"]
+    assert row["randomised"]["success_ci95"] == list(randomised["success_ci95"])
+    for name in ("pretrained:robust", "baseline"):  # the card's own rows stay
+        assert refreshed["robustness"]["success"][name] == card["robustness"]["success"][name]

@@ -21,7 +21,8 @@ A `--variant robust` release (runs trained on randomised dynamics and degraded s
 shipped beside the task's own policy as `<domain>_<task>_robust.*` (`--policy
 pretrained:robust`): its card evaluates it on the task's default episodes like any card, and
 adds `robustness`, the success of it, of the task's own shipped policy and of the baseline on
-the same episodes nominal and randomised (the suite's `randomised` condition).
+the same episodes nominal and randomised (the suite's `randomised` condition). A later
+release of the task's own policy re-evaluates that policy's row there.
 
 The card records the recipe and the overrides its run used, frames, training seeds,
 wall-clock and machine, versions, the task fingerprint, the evaluation of the shipped policy
@@ -340,27 +341,72 @@ def robustness(
     `nominal`: the reports already evaluated on the nominal episodes ({"pretrained:robust",
     "baseline"}: the card's own two), which are not run again.
     """
-    kwargs = FIDELITY_CONDITIONS[condition]
     contenders = {"pretrained:robust": robust, "baseline": None}
     if policies.pretrained_path(task).is_file():
         contenders["pretrained"] = policies.resolve("pretrained", task)
-    table: dict[str, Any] = {}
-    for name, policy in contenders.items():
-        table[name] = {}
-        for label, task_kwargs in (("nominal", {}), (condition, kwargs)):
-            report = nominal.get(name) if label == "nominal" else None
-            if report is None:
-                print(f"robustness: {name} on {label} episodes ...", file=sys.stderr)
-                agent = policy if policy is not None else _baseline(task)
-                report = evaluation.evaluate_fastest(
-                    task, agent, episodes, seed, task_kwargs=dict(task_kwargs)
-                )
-            low, high = report["success_ci95"]
-            table[name][label] = {
-                "success_rate": report["success_rate"],
-                "success_ci95": [low, high],
-            }
+    table = {
+        name: _robustness_row(task, name, policy, nominal.get(name), episodes, seed, condition)
+        for name, policy in contenders.items()
+    }
+    kwargs = FIDELITY_CONDITIONS[condition]
     return {"condition": condition, "task_kwargs": dict(kwargs), "success": table}
+
+
+def _robustness_row(
+    task: str,
+    name: str,
+    policy: Any,
+    nominal: Mapping[str, Any] | None,
+    episodes: int,
+    seed: int,
+    condition: str,
+) -> dict[str, Any]:
+    """Returns one contender's success nominal (`nominal`, or evaluated when None) and under
+    the condition; `policy` None is the task's baseline."""
+    row = {}
+    for label, task_kwargs in (("nominal", {}), (condition, FIDELITY_CONDITIONS[condition])):
+        report = nominal if label == "nominal" else None
+        if report is None:
+            print(f"robustness: {name} on {label} episodes ...", file=sys.stderr)
+            agent = policy if policy is not None else _baseline(task)
+            report = evaluation.evaluate_fastest(
+                task, agent, episodes, seed, task_kwargs=dict(task_kwargs)
+            )
+        low, high = report["success_ci95"]
+        row[label] = {"success_rate": report["success_rate"], "success_ci95": [low, high]}
+    return row
+
+
+def refresh_robustness(task: str, nominal: Mapping[str, Any]) -> list[str]:
+    """Re-evaluates the task's own shipped policy in its variant cards' `robustness` (the row
+    "pretrained"), after a release replaced that policy; returns the cards rewritten.
+
+    `nominal`: the new policy's report on its own card's episodes, which a variant card
+    shares when its episodes and seed are the same (else they are evaluated too).
+    """
+    written = []
+    for variant in policies.VARIANTS:
+        path = PRETRAINED / f"{card_stem(task, variant)}.json"
+        if not path.is_file():
+            continue
+        card = json.loads(path.read_text())
+        table = card.get("robustness")
+        if table is None:
+            continue
+        episodes, seed = card["evaluation"]["episodes"], card["evaluation"]["seed"]
+        same = (nominal["episodes"], nominal["seed"]) == (episodes, seed)
+        table["success"]["pretrained"] = _robustness_row(
+            task,
+            "pretrained",
+            policies.resolve("pretrained", task),
+            nominal if same else None,
+            episodes,
+            seed,
+            table["condition"],
+        )
+        write_text(path, json.dumps(card, indent=2) + "\n")
+        written.append(path.stem)
+    return written
 
 
 def _successes(report: Mapping[str, Any]) -> str:
@@ -409,6 +455,9 @@ def release(
         write_text(RESULTS / stem / f"{label}.csv", scalars_table(histories[label]))
     title = f"{task}: {card['recipe']}"
     plot_curves(histories, _CARD_PANELS, RESULTS / stem / "learning_curve.png", title)
+    if variant is None:  # the variant cards compare themselves with the policy just shipped
+        for name in refresh_robustness(task, chosen["report"]):
+            print(f"refreshed {name}'s robustness row of the shipped policy", file=sys.stderr)
     return card
 
 
