@@ -316,9 +316,10 @@ def test_runs_keep_their_best_policy_by_the_eval_seeds(tmp_path, capsys):
 
 
 def test_an_override_below_a_mapping_sets_one_entry_and_keeps_the_others():
-    _, cfg = run.load_recipe("ship_landing_full_td3", ["env.task_kwargs.step_cost=0.001"])
+    _, cfg = run.load_recipe("ship_landing_full_td3", ["env.task_kwargs.step_cost=0.0005"])
     _, base = run.load_recipe("ship_landing_full_td3")
-    assert cfg.env.task_kwargs == {**base.env.task_kwargs, "step_cost": 0.001}
+    assert cfg.env.task_kwargs == {**base.env.task_kwargs, "step_cost": 0.0005}
+    assert base.env.task_kwargs["step_cost"] != 0.0005
     _, cfg = run.load_recipe("ship_landing_full_td3", ["env.task_kwargs={sea_state: 3}"])
     assert cfg.env.task_kwargs == {"sea_state": 3}  # the whole mapping still replaces it
     with pytest.raises(RecipeError, match="unknown recipe key env.task_kwargs.a.b"):

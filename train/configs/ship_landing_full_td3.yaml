@@ -1,10 +1,14 @@
 # ship_landing/full with TD3, no demonstrations: rocket/gimbal_3d's TD3 recipe on the 6-DoF
 # landing through the body-rate loop, airwake and gusts on. reward=potential at discount 1 with
-# a cost of 0.002 per 0.1 s step and graded crashes (a touchdown just outside the landing limits
+# a cost of 0.001 per 0.1 s step and graded crashes (a touchdown just outside the landing limits
 # gives back 0.75 of the crash's -1); actions held 0.1 s; Gaussian noise 0.3 annealed to 0.05
 # over 250k frames; inputs normalised from random-action statistics, the deck's spreads raised
 # to those of real landings (Domain.input_spreads). gamma 0.995: a horizon of 200 steps, 20 s,
 # past a sea state 6 wave period (12.4 s), where the PID waits 17 s on average for the deck.
+# The card: seeds 1074741824 / 1075741824 / 1073741824, 2M frames in 63-67 min each (two runs
+# at once, Zen 3), best policies 83 / 77 / 62 % of the card's 100 episodes (mean 74 %, sd 11 %),
+# the first shipped; 90 % not reached (the history below, oldest first, ran at a cost of 0.002
+# unless it says otherwise; the card before this one was 0.002's three seeds: 74 / 73 / 68 %).
 # With gamma 0.99 and 0.005 a step (10 s), waiting for the deck was worth less than a quick
 # touchdown that a graded crash makes cheap: a run with those (seed 1073741824, 2M frames, 51
 # min, before the deck's spreads were declared) landed 65 % of the card's 100 episodes (seed
@@ -24,7 +28,7 @@
 # Seeds 1074741824 and 1075741824 on a faster machine (2M frames in 44 min each, two runs at
 # once): evaluations 0-5 % to 0.9M / 0.8M frames, then 35-85 % and 60-80 %; their best
 # policies (1.78M / 1.70M frames) land 74 % (65-82 %) and 73 % (64-81 %) of the card's
-# episodes. Seed 1073741824 rerun with them (the same code): 68 % (58-76 %). These three are
+# episodes. Seed 1073741824 rerun with them (the same code): 68 % (58-76 %). These three were
 # ship_landing/full's card (mean 72 %, sd 3 %); 90 % is not reached: the crashes are
 # touchdowns sliding over 0.5 m/s relative to the deck or with a foot off it (the policy lands
 # 1.6 m from the centre on average, the PID 0.1 m), most at sea states 5-6.
@@ -34,24 +38,27 @@
 # Three more trials, none of them finished (two machine restarts ended them): actions held
 # 0.04 s with gamma 0.998 and a cost of 0.0008 a step (the same horizon in steps of the
 # deck's faster sampling): evaluations 0 % to 825k frames; touchdown_shaping 15 (the offset
-# and drift priced through the whole descent): 0 % to 726k frames; the shipped policy's run
+# and drift priced through the whole descent): 0 % to 726k frames; the 0.002 card's shipped run
 # (seed 1074741824) extended to 4M frames: evaluations 75-85 % over 3.0-3.45M frames, 20
 # episodes each, ended before its best policy met the card's episodes.
-# Waiting at half the price, step_cost 0.001 (crash grading 0.75 kept), the shipped run's seed
+# Waiting at half the price, step_cost 0.001 (crash grading 0.75 kept), the 0.002 card's seed
 # 1074741824 on the Zen 3 machine (2M frames in 68 min beside other runs): evaluations 0-5 % to
 # 1.0M frames, 35-60 % at 1.05-1.1M, 75-90 % over 1.8-2M; its best policy (training
 # evaluations) lands 83 % (74-89 %) of the card's 100 episodes and its last 85 % (77-91 %),
-# the shipped policy 74 %; still 3-4 of 12 at sea state 6, 7-8 of 13 at 5. The same with crash
+# that card's policy 74 %; still 3-4 of 12 at sea state 6, 7-8 of 13 at 5. The same with crash
 # grading 0.5 as well: 0-5 % to 540k frames, stopped there for another run.
 # Seed 1075741824 at step_cost 0.001 (2M frames in 65 min, mostly alone): evaluations 0-10 % to
 # 0.9M frames, 45-85 % from 1.0M; its best policy (1.58M frames) lands 77 % (68-84 %) of the
 # card's episodes (that seed at 0.002: 73 %), its last 68 %. Two seeds at 0.001: 83 and 77 %,
 # against 74 and 73 % at 0.002; still short of 90 %, 2 of 12 at sea state 6.
+# Seed 1073741824 at 0.001 (2M frames in 63 min beside another run): evaluations 0-5 % to 1.0M
+# frames, 15-65 % after; its best policy lands 62 % (at 0.002: 68 %). Released as the card: the
+# three seeds' mean moved from 72 to 74 %, the shipped policy from 74 to 83 %.
 algorithm: ddpg
 env:
   task: ship_landing/full
   num_envs: 32
-  task_kwargs: {reward: potential, discount: 1.0, step_cost: 0.002, crash_grading: 0.75}
+  task_kwargs: {reward: potential, discount: 1.0, step_cost: 0.001, crash_grading: 0.75}
   environment_kwargs: {control_timestep: 0.1}
 collector:
   total_frames: 2000000
