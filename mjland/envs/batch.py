@@ -1,11 +1,11 @@
 """Batched simulation: one TorchRL env stepping N worlds of a task with mujoco.batch.
 
-The worlds run the task's own `Worlds` logic (the object its dm_control task runs with
-N = 1) through the same physics-step loop (mjland.tasks.base.physics_steps), over arrays
-bound to one `mujoco.batch.Batch`: observations, rewards, touchdown and
-outcome come from the same code as `mjland.load`. World i's episodes draw from
-`RandomState(seed + i)` across resets, so world i of a batch seeded S replays the dm_control
-env seeded S + i.
+The worlds (mjland.envs.worlds.WorldBatch) run the task's own `Worlds` logic (the object its
+dm_control task runs with N = 1) through the same physics-step loop
+(mjland.tasks.base.physics_steps), over arrays bound to one `mujoco.batch.Batch`:
+observations, rewards, touchdown and outcome come from the same code as `mjland.load`. World
+i's episodes draw from `RandomState(seed + i)` across resets, so world i of a batch seeded S
+replays the dm_control env seeded S + i.
 
     env = BatchedEnv("ship_landing", "vertical", num_envs=256, seed=0)
     rollout = env.rollout(100, break_when_any_done=False)
