@@ -181,11 +181,12 @@ def _cmd_tasks(args: argparse.Namespace) -> int:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
+    tasks.split_name(args.task)  # a mistyped task or output answers before torch loads
+    if args.out:
+        _output(args.out, "--out", (".json", ""))
     from mjland import evaluation  # torch-side: loaded when the command runs (module docstring)
 
     evaluation.check_arguments(args.episodes, args.seed)
-    if args.out:
-        _output(args.out, "--out", (".json", ""))
     report = evaluation.evaluate_fastest(  # networks and random: many worlds, same episodes
         args.task,
         args.policy,
@@ -277,8 +278,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    from mjland import evaluation, policies  # torch-side: loaded when the command runs
-
     domain, name = tasks.split_name(args.task)
     _output(args.out, "--out", (".mp4", ".gif"))
     if args.still:
@@ -288,6 +287,8 @@ def _cmd_render(args: argparse.Namespace) -> int:
     for option in ("width", "height"):
         if not 16 <= getattr(args, option) <= 4096:
             raise UsageError(f"--{option} must be within [16, 4096], got {getattr(args, option)}")
+    from mjland import evaluation, policies  # torch-side: loaded after the arguments' checks
+
     evaluation.check_arguments(1, args.seed)
     policy = policies.resolve(args.policy, args.task)
     env = tasks.load(domain, name, {**_task_kwargs(args.task_kwarg), "random": args.seed})

@@ -70,8 +70,9 @@ print(loaded[:5])
 
 def test_help_tasks_bad_arguments_and_gymnasium_need_no_torch():
     # torch, tensordict and TorchRL take seconds to import: the help, `tasks`, a mistyped
-    # option and a Gymnasium user's env do without them.
+    # option, task or output, and a Gymnasium user's env do without them.
     argvs = [["--help"], ["eval", "--help"], ["train", "--help"], ["tasks"], ["eval", "--bad"]]
+    argvs += [["eval", "ship_landing/nope"], ["render", "rocket/gimbal", "--out", "video.txt"]]
     result = subprocess.run(
         [sys.executable, "-c", _WITHOUT_TORCH.format(argvs=argvs)],
         capture_output=True,
@@ -81,7 +82,7 @@ def test_help_tasks_bad_arguments_and_gymnasium_need_no_torch():
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip().splitlines()[-1] == "[]", result.stdout[-2000:]
     statuses = [line.rsplit(" ", 1)[1] for line in result.stderr.splitlines() if "] " in line]
-    assert statuses == ["0", "0", "0", "0", "2"], result.stderr
+    assert statuses == ["0", "0", "0", "0", "2", "2", "2"], result.stderr
     # and torch comes when a command that needs it runs
     probe = "import sys, mjland; mjland.evaluate; print('torch' in sys.modules)"
     loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
