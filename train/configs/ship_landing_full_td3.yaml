@@ -54,6 +54,9 @@
 # Seed 1073741824 at 0.001 (2M frames in 63 min beside another run): evaluations 0-5 % to 1.0M
 # frames, 15-65 % after; its best policy lands 62 % (at 0.002: 68 %). Released as the card: the
 # three seeds' mean moved from 72 to 74 %, the shipped policy from 74 to 83 %.
+# Stacks of observations (env.frame_stack=3: the last 0.3 s side by side, from which the deck's
+# roll and pitch rates follow), seed 1074741824 at 0.001: evaluations 0-5 % to 1.57M frames,
+# where the same seed unstacked was at 45-90 %; stopped there.
 algorithm: ddpg
 env:
   task: ship_landing/full
