@@ -57,6 +57,15 @@
 # Stacks of observations (env.frame_stack=3: the last 0.3 s side by side, from which the deck's
 # roll and pitch rates follow), seed 1074741824 at 0.001: evaluations 0-5 % to 1.57M frames,
 # where the same seed unstacked was at 45-90 %; stopped there.
+# The card's shipped run (seed 1074741824 at 0.001) continued to 4M frames (2M more in 60 min
+# beside another run): evaluations 50-95 % (mean 75 %, 72 % over 3.5-4M, 70 % over 1.5-2M);
+# its best policy by them (3.85M frames, 95 % on the eval seeds) lands 78 % (69-85 %) of the
+# card's episodes and its last 72 %, where its 2M-frame best lands 83 %: touching down sooner
+# (4.4-4.8 s) and missing more in calm seas. More frames are not what it lacks.
+# Waiting cheaper still, step_cost 0.0005 with crash grading 0.75 (seed 1074741824, 1.5M
+# frames in 50 min beside another run): evaluations 0-5 % to 1.4M frames, 25 % at most, its
+# training episodes landing from about 1.2M frames, where at 0.001 they did from 0.9M; stopped
+# at its 1.5M-frame budget here.
 algorithm: ddpg
 env:
   task: ship_landing/full
