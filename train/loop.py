@@ -124,6 +124,13 @@ class _StopSignals:
             raise Stopped(signal.Signals(self.pending).name, self.pending)
 
 
+def _stopped(interrupt: KeyboardInterrupt, when: str, then: str) -> Stopped:
+    """Returns the Stopped a run raises for `interrupt` (Ctrl-C, or a signal that _StopSignals
+    raised): "stopped by SIGNAL <when>: <then>"."""
+    signum = getattr(interrupt, "signal", signal.SIGINT)
+    return Stopped(f"stopped by {signal.Signals(signum).name} {when}: {then}", signum)
+
+
 def quiet_torchrl() -> None:
     """Keeps TorchRL's INFO lines off stderr, where the progress bar lives."""
     logging.getLogger("torchrl").setLevel(logging.WARNING)
@@ -333,17 +340,13 @@ def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[s
             if pretrained and getattr(learner, "evaluates_pretraining", False):
                 trainer.evaluate(frames)  # what it made, kept when no later one beats it
     except KeyboardInterrupt as interrupt:  # nothing since the last checkpoint (if any) to keep
-        signum = getattr(interrupt, "signal", signal.SIGINT)
         then = (
             f"its last checkpoint stands: continue with `mjland train --resume {run.dir}`"
             if (run.dir / "checkpoint.safetensors").exists()
             else f"no checkpoint yet, start it again (--out {run.dir})"
         )
-        raise Stopped(
-            f"stopped by {signal.Signals(signum).name} before the first collected frame "
-            f"(demonstrations or pre-training): {then}",
-            signum,
-        ) from None
+        when = "before the first collected frame (demonstrations or pre-training)"
+        raise _stopped(interrupt, when, then) from None
     buffer, logger = trainer.buffer, trainer.logger
     total_frames = cfg.collector.total_frames
     collector, sync = collect.make_collector(
@@ -394,16 +397,11 @@ def train_loop(run: Run, learner: Learner, updates: int | None = None) -> dict[s
                 trainer.checkpoint(frames)
     except KeyboardInterrupt as interrupt:
         trainer.checkpoint(frames)  # keep what was trained: --resume continues from here
-        signum = getattr(interrupt, "signal", signal.SIGINT)
         then = (
             f"continue with `mjland train --resume {run.dir}`"
             if frames < total_frames
             else "all its frames are trained (its policy is in the run folder)"
         )
-        raise Stopped(
-            f"stopped by {signal.Signals(signum).name} at {frames} frames, after a checkpoint: "
-            + then,
-            signum,
-        ) from None
+        raise _stopped(interrupt, f"at {frames} frames, after a checkpoint", then) from None
     logger.close()
     return {"frames": frames, **rates, "eval": report, "updates": logger.updates}
