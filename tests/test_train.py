@@ -612,6 +612,25 @@ def test_td3_actor_loss_on_the_first_critic_alone_is_torchrls(tmp_path):
         torch.testing.assert_close(mine, reference, rtol=1e-4, atol=1e-7)
 
 
+def test_td3_actor_loss_compiles_as_one_graph(tmp_path):
+    """`compile=true` runs the first-critic actor loss through torch.compile without a graph
+    break (a critic swapped in with Parameters rebuilt would break it and run eagerly), and the
+    compiled loss gives the eager one's value."""
+    learner = ddpg.Learner(run.start_run("ship_landing_vertical_ddpg", _TD3, out=tmp_path / "r"))
+    loss = learner.loss
+    generator = torch.Generator().manual_seed(0)
+    shapes = {key: shape for key, shape, _ in learner.network_spec["inputs"]}
+    sample = TensorDict(
+        {key: torch.randn(32, *shape, generator=generator) for key, shape in shapes.items()},
+        [32],
+    )
+    torch._dynamo.reset()
+    compiled = torch.compile(loss.actor_loss, fullgraph=True, backend="eager")
+    value, _ = compiled(sample.clone())
+    eager, _ = loss.actor_loss(sample.clone())
+    torch.testing.assert_close(value, eager, rtol=0, atol=0)
+
+
 def test_a_finished_run_folder_is_not_overwritten(tmp_path, capsys):
     run_dir = tmp_path / "run"
     argv = ["train", "rocket_discrete_dqn", *_tiny("rocket_discrete_dqn"), "--out", str(run_dir)]

@@ -379,7 +379,8 @@ class FirstCriticTD3Loss(TD3Loss):
         with self.actor_network_params.to_module(self.actor_network, preserve_module_state=False):
             acted = self.actor_network(actor_in)
         critic_in = acted.select(*self.qvalue_network.in_keys, strict=False)
-        with self._cached_detach_qvalue_network_params[0].to_module(self.qvalue_network):
+        critic_params = self._cached_detach_qvalue_network_params[0]
+        with critic_params.to_module(self.qvalue_network, preserve_module_state=False):
             value = self.qvalue_network(critic_in).get(self.tensor_keys.state_action_value)
         loss = self._reduce_loss(-value.squeeze(-1), tensordict=tensordict, weights=weights)
         self._clear_weakrefs(
