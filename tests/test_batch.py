@@ -187,6 +187,40 @@ def test_batched_env_passes_check_env_specs(name):
     check_env_specs(BatchedEnv(*name.split("/"), num_envs=4, seed=0))
 
 
+@pytest.mark.parametrize("name", ["rocket/discrete", "ship_landing/full"])
+def test_fused_step_and_reset_gives_torchrls_pair(name):
+    """BatchedEnv's own step_and_maybe_reset gives what EnvBase's (a step, then a reset of the
+    ended worlds merged in) gives: the same keys, dtypes, devices and values, on a run where
+    worlds end on many steps."""
+    from torchrl.envs import EnvBase
+
+    pairs = []
+    for fused in (True, False):
+        limit = {"time_limit": _TIME_LIMIT}
+        env = BatchedEnv(*name.split("/"), num_envs=16, seed=3, environment_kwargs=limit)
+        torch.manual_seed(0)
+        tensordict, steps = env.reset(), []
+        for _ in range(_STEPS):
+            tensordict["action"] = env.action_spec.rand()
+            if fused:
+                out, tensordict = env.step_and_maybe_reset(tensordict)
+            else:
+                out, tensordict = EnvBase._step_and_maybe_reset(env, tensordict)
+            steps.append((out.clone(), tensordict.clone()))  # the next step writes its action
+        pairs.append(steps)
+    ended = 0  # episodes that end inside the run (crashes, time limits)
+    for ours, theirs in zip(*pairs, strict=True):
+        for a, b in zip(ours, theirs, strict=True):
+            assert set(a.keys(True, True)) == set(b.keys(True, True))
+            assert a.device == b.device
+            for key in a.keys(True, True):
+                x, y = a.get(key), b.get(key)
+                assert x.dtype == y.dtype and x.device == y.device, key
+                torch.testing.assert_close(x, y, rtol=0, atol=0, equal_nan=True, msg=str(key))
+        ended += int(ours[0]["next", "done"].sum())
+    assert ended >= 16
+
+
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device on this machine")
 def test_cuda_device_returns_gpu_tensors():
     env = BatchedEnv("ship_landing", "vertical", num_envs=4, seed=0, device="cuda")

@@ -151,8 +151,8 @@ class BatchedEnv(EnvBase):
         if reward is not None:
             arrays["reward"] = reward[:, None]
         tensors = {name: torch.from_numpy(np.ascontiguousarray(v)) for name, v in arrays.items()}
-        out = TensorDict(tensors, batch_size=self.batch_size)
-        return out.to(self.device) if self.device.type != "cpu" else out
+        # On the env's device, so that setting it under "next" has nothing to move
+        return TensorDict(tensors, batch_size=self.batch_size, device=self.device)
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDictBase:
         n = self.batch_size[0]
@@ -168,6 +168,39 @@ class BatchedEnv(EnvBase):
         actions = _from_one_hot(values) if isinstance(self.action_spec, OneHot) else values
         reward, terminated, truncated = self.core.step(actions)
         return self._output(terminated, truncated, reward)
+
+    def _step_and_maybe_reset(
+        self, tensordict: TensorDictBase
+    ) -> tuple[TensorDictBase, TensorDictBase]:
+        """Steps every world, then starts new episodes in those whose episode ended: the pair
+        EnvBase's gives (the step with its "next", and the next step's input with the ended
+        worlds reset), the reset written into the ended worlds' rows at once instead of
+        through a second `reset` call and its merge (as TorchRL's own batched envs fuse the
+        two). A subclass's hooks or its own `_reset` take EnvBase's path."""
+        if self._post_step_mdp_hooks is not None or type(self)._reset is not BatchedEnv._reset:
+            return super()._step_and_maybe_reset(tensordict)
+        if tensordict.device != self.device:
+            tensordict = tensordict.to(self.device)
+        tensordict = self.step(tensordict)
+        following = self._step_mdp(tensordict)
+        done = following.get("done").reshape(-1)
+        if not done.any():
+            return tensordict, following
+        ids = np.flatnonzero(done.cpu().numpy())
+        self.core.reset(ids)
+        running = np.zeros(self.batch_size[0], dtype=bool)
+        fresh = self._output(running, running.copy(), None)
+        rows = torch.from_numpy(ids).to(self.device)
+        # What the reset does not give (the action) TorchRL's merge zeroes in the reset worlds
+        # when only some of them reset, and keeps when all of them do.
+        partial, given = ids.size < self.batch_size[0], set(fresh.keys())
+        for key in list(following.keys()):
+            if key not in given and not partial:
+                continue
+            merged = following.get(key).clone()
+            merged[rows] = fresh.get(key)[rows] if key in given else 0
+            following.set(key, merged)
+        return tensordict, following
 
 
 def _from_one_hot(values: np.ndarray) -> np.ndarray:
