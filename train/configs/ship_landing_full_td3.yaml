@@ -66,6 +66,16 @@
 # frames in 50 min beside another run): evaluations 0-5 % to 1.4M frames, 25 % at most, its
 # training episodes landing from about 1.2M frames, where at 0.001 they did from 0.9M; stopped
 # at its 1.5M-frame budget here.
+# A longer horizon, loss.gamma=0.998 (500 steps, 50 s; seed 1074741824, 2M frames in 77 min
+# beside another run): evaluations 45-90 % from 1.0M frames, as at 0.995; its best policy
+# lands 81 % (72-87 %) of the card's episodes and its last 63 %: softer (0.36 m/s) and later
+# (7.2 s) touchdowns, 9 of 13 at sea state 5 and 5 of 12 at 6 (the card's: 7 and 3), but 2
+# more misses in calm seas, all in winds of 3.5-6 m/s, touching down 2-3 m off the centre.
+# The deck's roll and pitch rates added to the observation (the ship's angular velocity about
+# x and y, in a trial build of the task that was not kept; same seed, 2M frames in 73 min
+# beside another run): evaluations as without them; its best policy lands 80 % (71-87 %) of
+# the card's episodes (7 of 13 at sea state 5, 4 of 12 at 6) and its last 66 %, waiting
+# longer (9.5 s) and touching down softer (0.27 m/s). The rates are not what the policy lacks.
 algorithm: ddpg
 env:
   task: ship_landing/full
