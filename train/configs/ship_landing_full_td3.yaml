@@ -76,6 +76,10 @@
 # beside another run): evaluations as without them; its best policy lands 80 % (71-87 %) of
 # the card's episodes (7 of 13 at sea state 5, 4 of 12 at 6) and its last 66 %, waiting
 # longer (9.5 s) and touching down softer (0.27 m/s). The rates are not what the policy lacks.
+# Twice the updates per batch, optim.updates_per_batch=128 (same seed; 1.42M frames in 66 min,
+# partly beside another run, stopped there): evaluations 20-55 % from 350k frames (at 64 the
+# seed's began at 0.9M: 44k updates here, 56k there), then 20-65 % to 1.42M; its best policy
+# so far (1.33M frames) lands 68 % (58-76 %) of the card's episodes.
 algorithm: ddpg
 env:
   task: ship_landing/full
