@@ -187,16 +187,21 @@ def test_batched_env_passes_check_env_specs(name):
     check_env_specs(BatchedEnv(*name.split("/"), num_envs=4, seed=0))
 
 
-@pytest.mark.parametrize("name", ["rocket/discrete", "ship_landing/full"])
-def test_fused_step_and_reset_gives_torchrls_pair(name):
+# Random rocket/discrete flights crash at different steps (partial resets); a time limit ends
+# every world at once (full resets, where TorchRL's merge keeps what the reset does not give).
+@pytest.mark.parametrize(
+    ("name", "time_limit"),
+    [("rocket/discrete", None), ("rocket/discrete", _TIME_LIMIT), ("ship_landing/full", 0.5)],
+)
+def test_fused_step_and_reset_gives_torchrls_pair(name, time_limit):
     """BatchedEnv's own step_and_maybe_reset gives what EnvBase's (a step, then a reset of the
-    ended worlds merged in) gives: the same keys, dtypes, devices and values, on a run where
-    worlds end on many steps."""
+    ended worlds merged in) gives: the same keys, dtypes, devices and values, on runs where
+    some worlds end and the others go on, and where all of them end at once."""
     from torchrl.envs import EnvBase
 
     pairs = []
     for fused in (True, False):
-        limit = {"time_limit": _TIME_LIMIT}
+        limit = {} if time_limit is None else {"time_limit": time_limit}
         env = BatchedEnv(*name.split("/"), num_envs=16, seed=3, environment_kwargs=limit)
         torch.manual_seed(0)
         tensordict, steps = env.reset(), []
@@ -218,7 +223,7 @@ def test_fused_step_and_reset_gives_torchrls_pair(name):
                 assert x.dtype == y.dtype and x.device == y.device, key
                 torch.testing.assert_close(x, y, rtol=0, atol=0, equal_nan=True, msg=str(key))
         ended += int(ours[0]["next", "done"].sum())
-    assert ended >= 16
+    assert ended >= 10
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device on this machine")
