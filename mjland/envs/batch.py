@@ -158,9 +158,14 @@ class BatchedEnv(EnvBase):
         n = self.batch_size[0]
         mask = None if tensordict is None else tensordict.get("_reset", None)
         ids = np.arange(n) if mask is None else np.flatnonzero(mask.reshape(n).cpu().numpy())
+        return self._started(ids)
+
+    def _started(self, ids: np.ndarray) -> TensorDict:
+        """Starts new episodes in worlds `ids` (none: nothing to reset); returns every world's
+        output, none of them done."""
         if ids.size:
             self.core.reset(ids)
-        running = np.zeros(n, dtype=bool)
+        running = np.zeros(self.batch_size[0], dtype=bool)
         return self._output(running, running.copy(), None)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -187,9 +192,7 @@ class BatchedEnv(EnvBase):
         if not done.any():
             return tensordict, following
         ids = np.flatnonzero(done.cpu().numpy())
-        self.core.reset(ids)
-        running = np.zeros(self.batch_size[0], dtype=bool)
-        fresh = self._output(running, running.copy(), None)
+        fresh = self._started(ids)
         rows = torch.from_numpy(ids).to(self.device)
         # What the reset does not give (the action) TorchRL's merge zeroes in the reset worlds
         # when only some of them reset, and keeps when all of them do.
